@@ -1,0 +1,18 @@
+//! Helpers every subcommand shares: loading a config file with `--set` overrides.
+
+use agrinav_controller::Config;
+use anyhow::{Context, Result};
+use std::path::Path;
+
+/// Loads `--config FILE` (or the defaults) and applies `--set key=value` overrides.
+pub fn load_config(path: Option<&Path>, overrides: &[String]) -> Result<Config> {
+    let base = match path {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("reading config {}", p.display()))?;
+            Config::from_toml_str(&text).with_context(|| format!("in config {}", p.display()))?
+        }
+        None => Config::default(),
+    };
+    Ok(base.with_overrides(overrides)?)
+}

@@ -1,0 +1,40 @@
+//! `agrinav`: the command-line front of the agrinav controller.
+//!
+//! Thin by design: it parses arguments, reads and writes files, and calls into
+//! `agrinav-controller`, `agrinav-cosim` and `agrinav-bridge`. No algorithm lives here.
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// Navigation and obstacle-avoidance controller for agricultural robots (Han et al. 2023).
+#[derive(Parser)]
+#[command(name = "agrinav", version, about)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print or check the controller configuration.
+    Config(cli::config::ConfigArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    match run(args) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("agrinav: error: {err:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: Args) -> Result<std::process::ExitCode> {
+    match args.command {
+        Command::Config(a) => cli::config::run(a),
+    }
+}
