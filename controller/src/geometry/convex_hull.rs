@@ -1,0 +1,201 @@
+//! Graham's scan, the paper's Table 1.
+
+use super::turn;
+use crate::math::{Point2, Real};
+
+/// Convex hull of `points` by Graham's scan (Table 1): strictly convex, counter-clockwise,
+/// starting at the lowest point (leftmost among the lowest, as the paper says).
+///
+/// The other points are sorted by polar angle about that pivot (`atan2`, a total order, so the
+/// sort can never see an inconsistent comparator); of points with the same angle only the
+/// farthest is kept (Table 1, steps 2-4); the stack then pops while the top two and the next point
+/// make a non-left turn, which also drops collinear boundary points, so the result is what
+/// rotating calipers need. Turns use [`turn`](super::turn): triples within a sine of 1e-10 of a
+/// straight line count as collinear and the farther point is kept, so rounding in the angle sort
+/// cannot leave a sliver triangle. A final pass pops any non-left turn at the closing vertex.
+///
+/// Degenerate input has a defined answer: no points → empty; all points equal → that one point;
+/// all collinear → the two extreme points. Duplicates are harmless. Points must be finite.
+pub fn graham_scan(points: &[Point2]) -> Vec<Point2> {
+    let mut out = Vec::new();
+    graham_scan_into(points, &mut Vec::new(), &mut out);
+    out
+}
+
+/// [`graham_scan`] into caller-owned buffers (`scratch` holds the sorted points), for the hot
+/// path.
+pub fn graham_scan_into(
+    points: &[Point2],
+    scratch: &mut Vec<(Real, Real, Point2)>,
+    out: &mut Vec<Point2>,
+) {
+    out.clear();
+    scratch.clear();
+    let Some(pivot) = points
+        .iter()
+        .copied()
+        .min_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)))
+    else {
+        return;
+    };
+    for p in points {
+        if *p != pivot {
+            let (dx, dy) = (p.x - pivot.x, p.y - pivot.y);
+            scratch.push((dy.atan2(dx), dx * dx + dy * dy, *p));
+        }
+    }
+    scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    out.push(pivot);
+    for k in 0..scratch.len() {
+        // Same polar angle: keep only the farthest (the last of its run).
+        if k + 1 < scratch.len() && scratch[k + 1].0 == scratch[k].0 {
+            continue;
+        }
+        let p = scratch[k].2;
+        let mut keep = true;
+        while out.len() >= 2 {
+            let (ntt, top) = (out[out.len() - 2], out[out.len() - 1]);
+            let t = turn(&ntt, &top, &p);
+            if t > 0.0 {
+                break;
+            }
+            if t == 0.0 && (p - ntt).norm_squared() <= (top - ntt).norm_squared() {
+                // Collinear and not beyond the top: p lies on the edge, drop it.
+                keep = false;
+                break;
+            }
+            // A right turn, or collinear beyond the top: the top is not a strict vertex.
+            out.pop();
+        }
+        if keep {
+            out.push(p);
+        }
+    }
+    while out.len() >= 3 && turn(&out[out.len() - 2], &out[out.len() - 1], &out[0]) <= 0.0 {
+        out.pop();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::cross;
+    use proptest::prelude::*;
+
+    fn p(x: f64, y: f64) -> Point2 {
+        Point2::new(x, y)
+    }
+
+    #[test]
+    fn square_with_inner_and_edge_points() {
+        let pts = [
+            p(0.5, 0.5),
+            p(1.0, 1.0),
+            p(0.0, 1.0),
+            p(0.5, 0.0), // on the bottom edge: dropped
+            p(0.0, 0.0),
+            p(1.0, 0.0),
+            p(1.0, 0.5), // on the right edge: dropped
+        ];
+        assert_eq!(
+            graham_scan(&pts),
+            vec![p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)]
+        );
+    }
+
+    #[test]
+    fn degenerate_inputs() {
+        assert!(graham_scan(&[]).is_empty());
+        assert_eq!(graham_scan(&[p(1.0, 2.0)]), vec![p(1.0, 2.0)]);
+        assert_eq!(graham_scan(&[p(1.0, 2.0); 5]), vec![p(1.0, 2.0)]);
+        assert_eq!(
+            graham_scan(&[p(3.0, 3.0), p(1.0, 1.0), p(2.0, 2.0), p(1.0, 1.0)]),
+            vec![p(1.0, 1.0), p(3.0, 3.0)]
+        );
+        // Horizontal line: pivot is the leftmost lowest point.
+        assert_eq!(
+            graham_scan(&[p(2.0, 0.0), p(0.0, 0.0), p(1.0, 0.0)]),
+            vec![p(0.0, 0.0), p(2.0, 0.0)]
+        );
+    }
+
+    fn parry_hull(points: &[Point2]) -> Vec<Point2> {
+        let v: Vec<parry2d::math::Vector> = points
+            .iter()
+            .map(|q| parry2d::math::Vector::new(q.x as f32, q.y as f32))
+            .collect();
+        parry2d::transformation::convex_hull(&v)
+            .into_iter()
+            .map(|q| p(q.x as f64, q.y as f64))
+            .collect()
+    }
+
+    /// Distance from `q` to the boundary of the polygon `poly` (CCW).
+    fn dist_to_boundary(q: &Point2, poly: &[Point2]) -> f64 {
+        let n = poly.len();
+        (0..n)
+            .map(|i| {
+                let (a, b) = (poly[i], poly[(i + 1) % n]);
+                let ab = b - a;
+                let t = if ab.norm_squared() > 0.0 {
+                    ((q - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                (q - (a + ab * t)).norm()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn point_sets() -> impl Strategy<Value = Vec<Point2>> {
+        prop_oneof![
+            prop::collection::vec((-10.0..10.0f64, -10.0..10.0f64), 3..80),
+            // Lattice: duplicates and collinear runs.
+            prop::collection::vec((-3i32..3, -3i32..3), 3..80)
+                .prop_map(|v| v.into_iter().map(|(a, b)| (a as f64, b as f64)).collect()),
+            // Points on a circle's arc (like a tube seen by the LiDAR).
+            prop::collection::vec(0.0..std::f64::consts::PI, 3..80).prop_map(|v| v
+                .into_iter()
+                .map(|a| (2.0 + 0.1 * a.cos(), 1.0 + 0.1 * a.sin()))
+                .collect()),
+        ]
+        .prop_map(|v| v.into_iter().map(|(x, y)| p(x, y)).collect())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        /// Against parry2d's hull (f32, so with a tolerance): every parry vertex lies on our
+        /// boundary and every one of ours on parry's; ours is strictly convex and CCW and
+        /// contains every input point.
+        #[test]
+        fn matches_parry2d(pts in point_sets()) {
+            let ours = graham_scan(&pts);
+            let span = pts.iter().map(|q| q.coords.norm()).fold(1.0, f64::max);
+            let tol = 1e-5 * span;
+            let n = ours.len();
+            if n >= 3 {
+                for i in 0..n {
+                    prop_assert!(cross(&ours[i], &ours[(i + 1) % n], &ours[(i + 2) % n]) > 0.0);
+                }
+                for q in &pts {
+                    for i in 0..n {
+                        prop_assert!(cross(&ours[i], &ours[(i + 1) % n], q) >= -1e-9 * span * span);
+                    }
+                }
+                let theirs = parry_hull(&pts);
+                // parry keeps some collinear points as vertices, so compare boundaries.
+                for t in &theirs {
+                    prop_assert!(dist_to_boundary(t, &ours) < tol, "parry vertex {t:?} off {ours:?}");
+                }
+                for o in &ours {
+                    prop_assert!(dist_to_boundary(o, &theirs) < tol, "{o:?} off parry's hull {theirs:?}");
+                }
+            } else {
+                // Collinear or coincident: every input point lies on the segment (or is the point).
+                for q in &pts {
+                    prop_assert!(dist_to_boundary(q, &ours) < 1e-9 * span);
+                }
+            }
+        }
+    }
+}

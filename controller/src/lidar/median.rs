@@ -1,0 +1,184 @@
+//! The improved median filter of Eq. (5), spatial: along the beams of one scan.
+//!
+//! Departure from common practice: ROS `laser_filters` medians are temporal (per beam, across
+//! scans). The paper's Eq. (5) works on the neighbours `x_{i-s} .. x_{i+s}` of one scan, and only
+//! replaces a range that is an extreme of its window; everything else is kept untouched, so edges
+//! of obstacles are not smeared.
+
+use super::ScanView;
+use std::f64::consts::TAU;
+
+/// True when a scan of `beam_count` beams spaced `angle_increment_rad` covers a whole turn, so
+/// that windows wrap around from the last beam to the first. rplidar_ros publishes
+/// `increment = 2π/(N−1)`, so a full turn is `N·increment ≥ 2π − increment/2`.
+pub fn covers_full_turn(beam_count: usize, angle_increment_rad: f64) -> bool {
+    beam_count >= 2 && beam_count as f64 * angle_increment_rad >= TAU - 0.5 * angle_increment_rad
+}
+
+/// Reusable state of the improved median filter (one window buffer, no per-scan allocation once
+/// warm).
+#[derive(Debug, Clone, Default)]
+pub struct MedianFilter {
+    window: Vec<f32>,
+}
+
+impl MedianFilter {
+    /// Eq. (5): writes the filtered ranges of `scan` into `out` (same length as the scan).
+    ///
+    /// With half-window `s`: a valid range that equals the minimum or the maximum of the valid
+    /// ranges in its window `i−s ..= i+s` is replaced by the window's median; any other valid
+    /// range is kept. Invalid returns (0, NaN, ±inf, outside `[range_min, range_max]`) are copied
+    /// unchanged and never counted in a window. Windows read the *unfiltered* ranges (the filter is
+    /// not recursive). A scan covering 360° ([`covers_full_turn`]) wraps; otherwise windows are
+    /// clipped at both ends; a window never holds a beam twice. Even counts take the lower median
+    /// (element `(k−1)/2` of the `k` sorted values). A range that is its window's only valid value
+    /// is its own median, so it is kept.
+    ///
+    /// Departure from the paper: Eq. (5) prints the conditions as `x_i > x_max or x_i ≤ x_min`,
+    /// which can never hold for `x_i > x_max` since `x_i` is in its own window; we read it as
+    /// "x_i is an extreme of its window", which is what the text describes.
+    pub fn apply(&mut self, scan: &ScanView<'_>, half_window: usize, out: &mut Vec<f32>) {
+        let ranges = scan.ranges_m;
+        let n = ranges.len();
+        out.clear();
+        out.extend_from_slice(ranges);
+        if half_window == 0 || n == 0 {
+            return;
+        }
+        let wrap = covers_full_turn(n, scan.angle_increment_rad);
+        for (i, &x) in ranges.iter().enumerate() {
+            if !scan.is_valid_range(x) {
+                continue;
+            }
+            self.window.clear();
+            let mut push = |j: usize| {
+                let r = ranges[j];
+                if scan.is_valid_range(r) {
+                    self.window.push(r);
+                }
+            };
+            if wrap {
+                if 2 * half_window + 1 >= n {
+                    (0..n).for_each(&mut push);
+                } else {
+                    for k in 0..=2 * half_window {
+                        push((i + n + k - half_window) % n);
+                    }
+                }
+            } else {
+                let lo = i.saturating_sub(half_window);
+                let hi = (i + half_window).min(n - 1);
+                (lo..=hi).for_each(&mut push);
+            }
+            out[i] = improved_median_value(x, &mut self.window);
+        }
+    }
+}
+
+/// Eq. (5) for one beam: `x` if it is strictly between the window's minimum and maximum, else the
+/// window's lower median. `window` holds the valid ranges of the window (including `x`) and is
+/// sorted in place.
+pub fn improved_median_value(x: f32, window: &mut [f32]) -> f32 {
+    if window.is_empty() {
+        return x;
+    }
+    window.sort_unstable_by(f32::total_cmp);
+    let min = window[0];
+    let max = window[window.len() - 1];
+    if x == min || x == max {
+        window[(window.len() - 1) / 2]
+    } else {
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn view(ranges: &[f32], inc: f64) -> ScanView<'_> {
+        ScanView {
+            stamp_us: 0,
+            angle_min_rad: 0.0,
+            angle_increment_rad: inc,
+            range_min_m: 0.1,
+            range_max_m: 10.0,
+            ranges_m: ranges,
+            intensities: None,
+        }
+    }
+
+    fn run(ranges: &[f32], inc: f64, s: usize) -> Vec<f32> {
+        let mut f = MedianFilter::default();
+        let mut out = Vec::new();
+        f.apply(&view(ranges, inc), s, &mut out);
+        out
+    }
+
+    #[test]
+    fn spike_is_replaced_and_inner_values_are_kept() {
+        // Window s = 1, not a full turn (clipped ends).
+        // i=0: {1,1}: min=max=1 -> lower median 1. i=1: {1,1,5}: 1 is the min -> median 1.
+        // i=2: {1,5,1}: 5 is the max -> median 1. i=3: {5,1,2}: 1 is the min -> median 2.
+        // i=4: {1,2,3}: 2 is strictly inside -> kept. i=5: {2,3}: 3 is the max -> lower median 2.
+        let out = run(&[1.0, 1.0, 5.0, 1.0, 2.0, 3.0], 0.01, 1);
+        assert_eq!(out, vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0]);
+    }
+
+    #[test]
+    fn extremes_take_the_lower_median_and_are_not_recursive() {
+        // s = 1, clipped: i=0 window {4, 2}: 4 is the max -> lower median of [2,4] = 2.
+        // i=1 window {4,2,3} (unfiltered 4 still counts): 2 is the min -> median 3.
+        // i=2 window {2,3,9}: 3 inside -> kept. i=3 window {3,9}: 9 max -> lower median 3.
+        let out = run(&[4.0, 2.0, 3.0, 9.0], 0.01, 1);
+        assert_eq!(out, vec![2.0, 3.0, 3.0, 3.0]);
+    }
+
+    #[test]
+    fn invalid_returns_stay_and_are_not_counted() {
+        // 0 and NaN are invalid; i=1 window (s=1) {1.0, (0 skipped)} -> lone value, kept;
+        // i=3 window {(0), 7, (NaN)} -> lone 7 kept.
+        let out = run(&[1.0, 1.0, 0.0, 7.0, f32::NAN, 1.0], 0.01, 1);
+        assert_eq!(out[0], 1.0);
+        assert_eq!(out[1], 1.0);
+        assert_eq!(out[2], 0.0);
+        assert_eq!(out[3], 7.0);
+        assert!(out[4].is_nan());
+        // i=5 window {NaN skipped, 1.0}: kept.
+        assert_eq!(out[5], 1.0);
+    }
+
+    #[test]
+    fn full_turn_wraps_around() {
+        // 4 beams of 90° cover 360°: beam 0's window (s=1) is {beam 3, 0, 1} = {8, 1, 2}:
+        // 1 is the min -> median 2. Without wrap it would be {1, 2} -> lower median 1.
+        let ranges = [1.0, 2.0, 3.0, 8.0];
+        let wrapped = run(&ranges, TAU / 4.0, 1);
+        assert_eq!(wrapped[0], 2.0);
+        // beam 3: window {3, 8, 1}: 8 is the max -> median 3.
+        assert_eq!(wrapped[3], 3.0);
+        let clipped = run(&ranges, 0.01, 1);
+        assert_eq!(clipped[0], 1.0);
+        assert_eq!(clipped[3], 3.0);
+    }
+
+    #[test]
+    fn window_larger_than_scan_counts_each_beam_once() {
+        // Full turn, 3 beams, s = 5: every window is the whole scan {1, 2, 6}, median 2.
+        let out = run(&[1.0, 2.0, 6.0], TAU / 3.0, 5);
+        assert_eq!(out, vec![2.0, 2.0, 2.0]);
+    }
+
+    #[test]
+    fn zero_window_is_identity() {
+        let out = run(&[1.0, 5.0, 1.0], 0.01, 0);
+        assert_eq!(out, vec![1.0, 5.0, 1.0]);
+    }
+
+    #[test]
+    fn rplidar_convention_is_a_full_turn() {
+        assert!(covers_full_turn(3200, TAU / 3199.0));
+        assert!(covers_full_turn(360, TAU / 360.0));
+        assert!(!covers_full_turn(180, TAU / 360.0));
+    }
+}
