@@ -1,6 +1,9 @@
 //! Camera model (§2.2) and the guide-track vision pipeline with its fuzzy controller (§4).
 
+pub mod camera;
 pub mod frame;
+
+pub use camera::{CameraConfig, CameraError, CameraModel};
 
 pub use frame::{FrameError, FrameView, PixelFormat};
 
