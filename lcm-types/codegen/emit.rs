@@ -122,7 +122,7 @@ impl Ctx<'_> {
 
     fn base_min_size(&self, from_pkg: &[String], ty: &MemberType) -> String {
         match ty {
-            MemberType::Primitive(p) => p.min_encoded_size().to_string(),
+            MemberType::Primitive(p) => format!("{}usize", p.min_encoded_size()),
             MemberType::Struct(t) => format!(
                 "<{} as {}::LcmType>::MIN_ENCODED_SIZE",
                 self.type_path(from_pkg, t),
@@ -542,7 +542,7 @@ fn decode_expr(ctx: &Ctx<'_>, s: &Struct, m: &Member, idx: usize, field: &str) -
 fn size_expr(rt: &str, m: &Member, idx: usize, access: &str, is_ref: bool) -> String {
     if idx == m.dims.len() {
         return match &m.ty {
-            MemberType::Primitive(Primitive::String) => format!("(5 + {access}.len())"),
+            MemberType::Primitive(Primitive::String) => format!("5 + {access}.len()"),
             MemberType::Primitive(p) => p.min_encoded_size().to_string(),
             MemberType::Struct(_) => format!(
                 "{rt}::LcmType::body_size({}{access})",
@@ -556,7 +556,7 @@ fn size_expr(rt: &str, m: &Member, idx: usize, access: &str, is_ref: bool) -> St
     {
         return match p.min_encoded_size() {
             1 => format!("{access}.len()"),
-            n => format!("({access}.len() * {n})"),
+            n => format!("{access}.len() * {n}"),
         };
     }
     if idx + 1 == m.dims.len() && matches!(m.ty, MemberType::Struct(_)) {
