@@ -6,3 +6,4 @@
 //! uses. It is for adapters (`bridge`, `cosim` recording); the controller never depends on it.
 //!
 //! Nothing is generated yet: the LCM issue fills this crate.
+pub mod ros1;
