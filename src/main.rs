@@ -20,6 +20,10 @@ struct Args {
 enum Command {
     /// Print or check the controller configuration.
     Config(cli::config::ConfigArgs),
+    /// Run one controller stage on a file and print what it computed (JSON).
+    Inspect(cli::inspect::InspectArgs),
+    /// Estimate the LiDAR pose on the robot from calibration targets (Eq. 4).
+    CalibrateLidar(cli::calibrate::CalibrateArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,5 +40,7 @@ fn main() -> std::process::ExitCode {
 fn run(args: Args) -> Result<std::process::ExitCode> {
     match args.command {
         Command::Config(a) => cli::config::run(a),
+        Command::Inspect(a) => cli::inspect::run(a),
+        Command::CalibrateLidar(a) => cli::calibrate::run(a),
     }
 }
