@@ -17,6 +17,7 @@ pub mod control;
 pub mod geometry;
 pub mod lidar;
 pub mod math;
+pub mod pipeline;
 pub mod planner;
 pub mod vision;
 

@@ -1,0 +1,150 @@
+//! Rectangular mean filter (Eq. 23): g(x, y) = (1/M) Σ_{S} f over a square `win`×`win` window,
+//! border replicate, on the 8-bit hue codes, result rounded half up to 8 bits.
+//!
+//! Departure from the paper: the paper (MATLAB `imfilter`) pads with zeros by default, which pulls
+//! the hue towards red (0) along the frame border; the issue asks for replicate, which does not.
+//! Cost is O(1) per pixel whatever the window: running column sums, then a running row sum.
+
+/// Reusable scratch of [`mean_filter`].
+#[derive(Debug, Clone, Default)]
+pub struct MeanScratch {
+    col: Vec<u32>,
+    padded: Vec<u32>,
+}
+
+/// `floor(x / d)` by multiply-shift, exact for `x < 512·d` and `d <= 2·255²` (the range the
+/// mean filter uses; see tests). `magic = ceil(2^48 / d)`.
+#[inline(always)]
+fn div_magic(x: u32, magic: u64) -> u32 {
+    ((u64::from(x) * magic) >> 48) as u32
+}
+
+/// Eq. (23): the mean of `src` (packed `w`×`h`) over a `win`×`win` window (odd), border
+/// replicate, into `dst` (resized to `w·h`). `win = 1` copies. Nothing is read outside `src`;
+/// a `src` shorter than `w·h` leaves `dst` empty.
+pub fn mean_filter(
+    src: &[u8],
+    w: usize,
+    h: usize,
+    win: usize,
+    dst: &mut Vec<u8>,
+    scratch: &mut MeanScratch,
+) {
+    let n = w * h;
+    if src.len() < n || w == 0 || h == 0 {
+        dst.clear();
+        return;
+    }
+    dst.resize(n, 0);
+    let win = win.max(1) | 1;
+    let r = win / 2;
+    let area = (win * win) as u64;
+    let magic = (1u64 << 48).div_ceil(2 * area);
+    let half = area as u32;
+    let col = &mut scratch.col;
+    col.clear();
+    col.resize(w, 0);
+    let row = |y: isize| -> &[u8] {
+        let y = y.clamp(0, h as isize - 1) as usize;
+        &src[y * w..(y + 1) * w]
+    };
+    for dy in -(r as isize)..=(r as isize) {
+        for (c, &p) in col.iter_mut().zip(row(dy)) {
+            *c += u32::from(p);
+        }
+    }
+    let padded = &mut scratch.padded;
+    padded.clear();
+    padded.resize(w + 2 * r, 0);
+    for y in 0..h {
+        if y > 0 {
+            let add = row(y as isize + r as isize);
+            let sub = row(y as isize - r as isize - 1);
+            for ((c, &a), &s) in col.iter_mut().zip(add).zip(sub) {
+                *c = *c + u32::from(a) - u32::from(s);
+            }
+        }
+        padded[..r].fill(col[0]);
+        padded[r..r + w].copy_from_slice(col);
+        padded[r + w..].fill(col[w - 1]);
+        let out = &mut dst[y * w..(y + 1) * w];
+        let mut acc: u32 = padded[..win].iter().sum();
+        out[0] = div_magic(2 * acc + half, magic) as u8;
+        for x in 1..w {
+            acc = acc + padded[x + win - 1] - padded[x - 1];
+            out[x] = div_magic(2 * acc + half, magic) as u8;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn naive(src: &[u8], w: usize, h: usize, win: usize) -> Vec<u8> {
+        let r = (win / 2) as isize;
+        let mut out = vec![0; w * h];
+        for y in 0..h as isize {
+            for x in 0..w as isize {
+                let mut s = 0u64;
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        let yy = (y + dy).clamp(0, h as isize - 1) as usize;
+                        let xx = (x + dx).clamp(0, w as isize - 1) as usize;
+                        s += u64::from(src[yy * w + xx]);
+                    }
+                }
+                let a = (win * win) as u64;
+                out[y as usize * w + x as usize] = ((2 * s + a) / (2 * a)) as u8;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn division_by_multiply_is_exact_over_the_used_range() {
+        for win in (1..=255usize).step_by(2) {
+            let area = (win * win) as u64;
+            let magic = (1u64 << 48).div_ceil(2 * area);
+            let max_sum = 255 * area;
+            let step = (max_sum / 4000).max(1);
+            let mut s = 0;
+            while s <= max_sum {
+                let x = (2 * s + area) as u32;
+                assert_eq!(u64::from(div_magic(x, magic)), (2 * s + area) / (2 * area));
+                s += step;
+            }
+            let x = (2 * max_sum + area) as u32;
+            assert_eq!(u64::from(div_magic(x, magic)), 255);
+        }
+    }
+
+    #[test]
+    fn hand_value_3x3() {
+        // 3x3 with a single 9 in the middle: every output of the 3x3 mean sees it once
+        // (replicate keeps the corners' windows inside), 9/9 = 1.
+        let src = [0, 0, 0, 0, 9, 0, 0, 0, 0];
+        let mut dst = Vec::new();
+        mean_filter(&src, 3, 3, 3, &mut dst, &mut MeanScratch::default());
+        assert_eq!(dst, vec![1; 9]);
+        // Replicate: a 1x1 image stays itself for any window.
+        mean_filter(&[200], 1, 1, 31, &mut dst, &mut MeanScratch::default());
+        assert_eq!(dst, vec![200]);
+        // Rounding half up: mean of [1, 2] (window 3 on a 2x1 row: 1,1,2 and 1,2,2) -> 4/3, 5/3.
+        mean_filter(&[1, 2], 2, 1, 3, &mut dst, &mut MeanScratch::default());
+        assert_eq!(dst, vec![1, 2]);
+    }
+
+    #[test]
+    fn matches_naive_on_odd_sizes() {
+        let mut scratch = MeanScratch::default();
+        let mut dst = Vec::new();
+        for &(w, h, win) in &[(7, 5, 3), (13, 1, 5), (1, 9, 7), (17, 11, 9), (5, 4, 11)] {
+            let src: Vec<u8> = (0..w * h).map(|i| ((i * 37 + i / 3) % 256) as u8).collect();
+            mean_filter(&src, w, h, win, &mut dst, &mut scratch);
+            assert_eq!(dst, naive(&src, w, h, win), "{w}x{h} win {win}");
+        }
+        mean_filter(&[1, 2, 3], 2, 2, 3, &mut dst, &mut scratch);
+        assert!(dst.is_empty());
+    }
+}
