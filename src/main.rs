@@ -20,6 +20,8 @@ struct Args {
 enum Command {
     /// Print or check the controller configuration.
     Config(cli::config::ConfigArgs),
+    /// Run one stage of the controller on a recorded input and print what it found.
+    Inspect(cli::inspect::InspectArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,5 +38,6 @@ fn main() -> std::process::ExitCode {
 fn run(args: Args) -> Result<std::process::ExitCode> {
     match args.command {
         Command::Config(a) => cli::config::run(a),
+        Command::Inspect(a) => cli::inspect::run(a),
     }
 }

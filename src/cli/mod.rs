@@ -2,3 +2,5 @@
 
 pub mod common;
 pub mod config;
+pub mod inspect;
+pub mod inspect_image;
