@@ -4,3 +4,4 @@ pub mod calibrate;
 pub mod common;
 pub mod config;
 pub mod inspect;
+pub mod inspect_image;

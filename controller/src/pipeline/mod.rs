@@ -2,3 +2,4 @@
 //! function decides on.
 
 pub mod lidar;
+pub mod vision;
