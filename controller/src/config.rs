@@ -92,6 +92,12 @@ pub struct Config {
     pub control: crate::control::ControlConfig,
     /// Camera model and track vision pipeline (§2.2, §4).
     pub vision: crate::vision::VisionConfig,
+    /// Mode arbiter: when LiDAR avoidance takes over and hands back to the track (§3.3.2).
+    pub arbiter: crate::control::arbiter::ArbiterConfig,
+    /// Safety layer: stop distance, sensor timeouts, speed/acceleration/yaw-rate limits.
+    pub safety: crate::control::safety::SafetyConfig,
+    /// Step period.
+    pub step: crate::step::StepConfig,
 }
 
 impl Config {
@@ -158,6 +164,9 @@ impl Validate for Config {
         self.planner.validate("planner")?;
         self.control.validate("control")?;
         self.vision.validate("vision")?;
+        self.arbiter.validate("arbiter")?;
+        self.safety.validate("safety")?;
+        self.step.validate("step")?;
         Ok(())
     }
 }

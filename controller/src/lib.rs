@@ -18,6 +18,7 @@ pub mod geometry;
 pub mod lidar;
 pub mod math;
 pub mod planner;
+pub mod step;
 pub mod vision;
 
 pub use config::{Config, ConfigError};

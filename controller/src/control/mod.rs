@@ -1,5 +1,8 @@
 //! Robot geometry, heading law (Eq. 13-18), differential drive, paper §3.3.2.
 
+pub mod arbiter;
+pub mod safety;
+
 use crate::config::{ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 

@@ -1,0 +1,554 @@
+//! The controller's one entry point: [`Controller::step`], called at a fixed period (default
+//! 0.1 s, the paper's 10 samples/s, Table 4).
+//!
+//! Each step takes the caller's time, an optional new LiDAR scan (with the sensor's pose on the
+//! robot), an optional new camera frame and optional odometry; it runs the LiDAR and vision
+//! pipelines on what is new, lets the [`arbiter`](crate::control::arbiter) choose who steers,
+//! applies the heading law and the [`safety`](crate::control::safety) layer, and writes the drive
+//! command, mode, obstacles, passable intervals, vision diagnostics and input faults into an
+//! [`Outputs`] the caller owns. A missing, stale or malformed sensor is an input like any other:
+//! it is reported in [`Outputs::faults`] and the arbiter and safety layer decide what follows.
+//!
+//! Pure and deterministic: no clock (time is `Inputs::time_us`), no I/O, no threads, no hash
+//! iteration; after the first steps (warm-up) [`Controller::step_into`] allocates nothing.
+//! The same config and input sequence give bit-identical outputs, whatever the caller.
+
+pub mod recording;
+
+use crate::config::{Config, ConfigError, Validate, require_positive};
+use crate::control::arbiter::{Arbiter, ArbiterState, LidarSummary, VisionSummary};
+pub use crate::control::arbiter::{Mode, Reason};
+pub use crate::control::safety::SafetyFlags;
+use crate::control::safety::{Safety, SafetyInput, SafetyState};
+use crate::lidar::ScanView;
+use crate::vision::FrameView;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+
+/// Step timing (`[step]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StepConfig {
+    /// Nominal step period (s): the paper samples at 10 S/s (Table 4). Used for Δt of the heading
+    /// law when the caller's clock gives none (first step, or a repeated time).
+    pub period_s: f64,
+}
+
+impl Default for StepConfig {
+    fn default() -> Self {
+        StepConfig { period_s: 0.1 }
+    }
+}
+
+impl Validate for StepConfig {
+    fn validate(&self, prefix: &str) -> Result<(), ConfigError> {
+        require_positive(&format!("{prefix}.period_s"), self.period_s)
+    }
+}
+
+/// Pose of a sensor on the robot (robot frame: x forward, y left, yaw CCW), Eq. (3).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct SensorPose {
+    /// Forward offset (m).
+    pub x_m: f64,
+    /// Leftward offset (m).
+    pub y_m: f64,
+    /// Rotation of the sensor's x axis from the robot's (rad, CCW).
+    pub yaw_rad: f64,
+}
+
+/// A new scan for this step and where the LiDAR sits on the robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScanInput<'a> {
+    /// The scan (borrowed; the controller copies what it keeps).
+    pub scan: ScanView<'a>,
+    /// The LiDAR's pose on the robot.
+    pub sensor_pose: SensorPose,
+}
+
+/// Odometry as measured by the wheels and gyro (Eq. 13: v_A, θ_A).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Odometry {
+    /// Forward speed (m/s).
+    pub v_mps: f64,
+    /// Yaw rate (rad/s, CCW).
+    pub yaw_rate_radps: f64,
+}
+
+/// Everything one step takes. `None` means "nothing new this step".
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Inputs<'a> {
+    /// The caller's time (µs since its epoch); must not decrease from step to step.
+    pub time_us: i64,
+    /// A new LiDAR scan, if one arrived since the previous step.
+    pub scan: Option<ScanInput<'a>>,
+    /// A new camera frame, if one arrived since the previous step.
+    pub frame: Option<FrameView<'a>>,
+    /// The latest odometry, if the robot has it.
+    pub odometry: Option<Odometry>,
+}
+
+/// Problems with the inputs (a bit set; the values are part of the C ABI).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct InputFaults(pub u32);
+
+impl InputFaults {
+    /// `time_us` is smaller than the previous step's: the step was not run.
+    pub const TIME_BACKWARDS: InputFaults = InputFaults(1 << 0);
+    /// The scan given this step was malformed (see the LiDAR pipeline's error) and was dropped.
+    pub const SCAN_INVALID: InputFaults = InputFaults(1 << 1);
+    /// The newest valid scan is older than `safety.scan_timeout_s`.
+    pub const SCAN_STALE: InputFaults = InputFaults(1 << 2);
+    /// No valid scan has arrived yet.
+    pub const SCAN_MISSING: InputFaults = InputFaults(1 << 3);
+    /// The frame given this step was malformed and was dropped.
+    pub const CAMERA_INVALID: InputFaults = InputFaults(1 << 4);
+    /// The newest valid frame is older than `safety.camera_timeout_s`.
+    pub const CAMERA_STALE: InputFaults = InputFaults(1 << 5);
+    /// No valid frame has arrived yet.
+    pub const CAMERA_MISSING: InputFaults = InputFaults(1 << 6);
+    /// Odometry was given but not finite; it was ignored.
+    pub const ODOMETRY_INVALID: InputFaults = InputFaults(1 << 7);
+    /// A sensor stamp lies further in the future than its timeout; the message was dropped.
+    pub const STAMP_IN_FUTURE: InputFaults = InputFaults(1 << 8);
+
+    /// No fault.
+    pub const fn empty() -> Self {
+        InputFaults(0)
+    }
+    /// True when every bit of `other` is set.
+    pub const fn contains(self, other: InputFaults) -> bool {
+        self.0 & other.0 == other.0
+    }
+    /// True when any bit of `other` is set.
+    pub const fn intersects(self, other: InputFaults) -> bool {
+        self.0 & other.0 != 0
+    }
+    /// Sets the bits of `other`.
+    pub fn insert(&mut self, other: InputFaults) {
+        self.0 |= other.0;
+    }
+}
+
+/// One obstacle as reported in the outputs (robot frame).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ObstacleReport {
+    /// Centre, forward (m).
+    pub x_m: f64,
+    /// Centre, leftward (m).
+    pub y_m: f64,
+    /// Danger-circle radius (m), §3.2.
+    pub danger_radius_m: f64,
+    /// Largest cluster diameter from rotating calipers (m).
+    pub diameter_m: f64,
+    /// Scan points in the cluster.
+    pub point_count: u32,
+}
+
+/// One passable interval (robot frame, CCW from `start_rad` to `end_rad`), Eq. (12).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct IntervalReport {
+    /// First passable direction (rad).
+    pub start_rad: f64,
+    /// Last passable direction (rad).
+    pub end_rad: f64,
+}
+
+/// What the vision pipeline saw in the newest fresh frame (§4).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct VisionDiagnostics {
+    /// A fresh, valid frame stands behind these numbers.
+    pub valid: bool,
+    /// The guide track was segmented.
+    pub track_found: bool,
+    /// Otsu threshold on the H channel (Eq. 24), normalised to [0, 1].
+    pub hue_threshold: f64,
+    /// Track pixels after erosion.
+    pub track_pixels: u32,
+    /// PCLeft of Eq. (26).
+    pub pc_left: u32,
+    /// PCRight of Eq. (26).
+    pub pc_right: u32,
+    /// Fuzzy speed output v (m/s), Table 3.
+    pub v_vis_mps: f64,
+    /// Fuzzy angle output θ (deg), Table 3.
+    pub theta_vis_deg: f64,
+    /// Lateral offset of the robot from the track centre line (m, + left), τ_rows of Eq. (13).
+    pub lateral_offset_m: f64,
+    /// Track direction in the robot frame (rad, CCW), β_rows of Eq. (15).
+    pub track_angle_rad: f64,
+}
+
+/// Everything one step produces. Reuse one `Outputs` across steps: its vectors keep their
+/// capacity, so [`Controller::step_into`] does not allocate after warm-up.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Outputs {
+    /// The step's time (µs), copied from the inputs.
+    pub time_us: i64,
+    /// Forward speed command (m/s).
+    pub v_mps: f64,
+    /// Yaw-rate command (rad/s, CCW).
+    pub omega_radps: f64,
+    /// Left wheel speed (rad/s).
+    pub wheel_left_radps: f64,
+    /// Right wheel speed (rad/s).
+    pub wheel_right_radps: f64,
+    /// Left wheel speed (r/min), as Figure 15 plots it.
+    pub wheel_left_rpm: f64,
+    /// Right wheel speed (r/min).
+    pub wheel_right_rpm: f64,
+    /// Who drives.
+    pub mode: Mode,
+    /// Why.
+    pub reason: Reason,
+    /// Problems with the inputs.
+    pub faults: InputFaults,
+    /// Safety rules that acted.
+    pub safety: SafetyFlags,
+    /// Direction chosen by the LiDAR planner (rad, robot frame), if any.
+    pub lidar_direction_rad: Option<f64>,
+    /// Obstacles of the newest fresh scan.
+    pub obstacles: Vec<ObstacleReport>,
+    /// Passable intervals of the newest fresh scan.
+    pub intervals: Vec<IntervalReport>,
+    /// Vision diagnostics of the newest fresh frame.
+    pub vision: VisionDiagnostics,
+}
+
+fn hex(out: &mut String, v: f64) {
+    let _ = write!(out, " {:016x}", v.to_bits());
+}
+
+impl Outputs {
+    /// Appends one canonical text line (every float as the hex of its bits) to `out`. This line
+    /// is what the determinism tests compare, and what `examples/c/agrinav_example.c` and the
+    /// Python ctypes test print, so the three paths can be compared bit for bit.
+    pub fn write_canonical_line(&self, out: &mut String) {
+        let _ = write!(
+            out,
+            "t={} mode={} reason={} faults={:x} safety={:x}",
+            self.time_us, self.mode as u32, self.reason as u32, self.faults.0, self.safety.0
+        );
+        for v in [
+            self.v_mps,
+            self.omega_radps,
+            self.wheel_left_radps,
+            self.wheel_right_radps,
+            self.wheel_left_rpm,
+            self.wheel_right_rpm,
+        ] {
+            hex(out, v);
+        }
+        match self.lidar_direction_rad {
+            Some(d) => hex(out, d),
+            None => out.push_str(" -"),
+        }
+        let _ = write!(out, " obs={}", self.obstacles.len());
+        for o in &self.obstacles {
+            for v in [o.x_m, o.y_m, o.danger_radius_m, o.diameter_m] {
+                hex(out, v);
+            }
+            let _ = write!(out, " {}", o.point_count);
+        }
+        let _ = write!(out, " int={}", self.intervals.len());
+        for i in &self.intervals {
+            hex(out, i.start_rad);
+            hex(out, i.end_rad);
+        }
+        let d = &self.vision;
+        let _ = write!(
+            out,
+            " vis={} {} {} {} {}",
+            d.valid as u32, d.track_found as u32, d.track_pixels, d.pc_left, d.pc_right
+        );
+        for v in [
+            d.hue_threshold,
+            d.v_vis_mps,
+            d.theta_vis_deg,
+            d.lateral_offset_m,
+            d.track_angle_rad,
+        ] {
+            hex(out, v);
+        }
+        out.push('\n');
+    }
+}
+
+/// The step function's memory between steps, apart from the arbiter's and safety layer's.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct StepState {
+    /// Time of the previous step (µs); `None` before the first.
+    pub last_time_us: Option<i64>,
+    /// Stamp of the newest valid scan (µs).
+    pub scan_stamp_us: Option<i64>,
+    /// Stamp of the newest valid frame (µs).
+    pub frame_stamp_us: Option<i64>,
+    /// LiDAR result of the newest valid scan.
+    pub lidar: LidarSummaryState,
+    /// Obstacles of the newest valid scan.
+    pub obstacles: Vec<ObstacleReport>,
+    /// Passable intervals of the newest valid scan.
+    pub intervals: Vec<IntervalReport>,
+    /// Vision result of the newest valid frame.
+    pub vision: VisionDiagnostics,
+    /// Steps run.
+    pub steps: u64,
+}
+
+/// The parts of a LiDAR result the arbiter and safety layer use (serialisable copy).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LidarSummaryState {
+    /// See [`LidarSummary::nearest_ahead_m`].
+    pub nearest_ahead_m: Option<f64>,
+    /// See [`LidarSummary::direction_rad`].
+    pub direction_rad: Option<f64>,
+    /// Planner speed for the chosen direction (m/s).
+    pub speed_mps: f64,
+}
+
+/// The whole controller state: what FMI's get/set FMU state and replays save and restore.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ControllerState {
+    /// Step bookkeeping and the newest sensor results.
+    pub step: StepState,
+    /// The mode arbiter's memory.
+    pub arbiter: ArbiterState,
+    /// The safety layer's memory.
+    pub safety: SafetyState,
+}
+
+/// The controller: create once from a [`Config`], then call [`Controller::step_into`] (or
+/// [`Controller::step`]) at the configured period.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    cfg: Config,
+    arbiter: Arbiter,
+    safety: Safety,
+    state: StepState,
+}
+
+impl Controller {
+    /// A controller for `cfg` (validated again here, so a hand-built config cannot slip by).
+    pub fn new(cfg: Config) -> Result<Controller, ConfigError> {
+        cfg.validate("")?;
+        Ok(Controller {
+            arbiter: Arbiter::new(&cfg.arbiter),
+            safety: Safety::new(&cfg.safety),
+            state: StepState::default(),
+            cfg,
+        })
+    }
+
+    /// The configuration this controller runs with.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Forgets all history, as if just created.
+    pub fn reset(&mut self) {
+        self.arbiter.reset();
+        self.safety.reset();
+        self.state = StepState::default();
+    }
+
+    /// A copy of the whole state (serde-serialisable), for FMI get-state and replays.
+    pub fn snapshot(&self) -> ControllerState {
+        ControllerState {
+            step: self.state.clone(),
+            arbiter: self.arbiter.state.clone(),
+            safety: self.safety.state,
+        }
+    }
+
+    /// Restores a state taken with [`Controller::snapshot`] (from a controller of the same config).
+    pub fn restore(&mut self, state: &ControllerState) {
+        self.state.clone_from(&state.step);
+        self.arbiter.state.clone_from(&state.arbiter);
+        self.safety.state = state.safety;
+    }
+
+    /// Runs one step and returns fresh outputs (allocates; see [`Controller::step_into`]).
+    pub fn step(&mut self, inputs: &Inputs<'_>) -> Outputs {
+        let mut out = Outputs::default();
+        self.step_into(inputs, &mut out);
+        out
+    }
+
+    /// Runs one step, writing into `out` (all fields overwritten; vectors reuse their capacity).
+    pub fn step_into(&mut self, inputs: &Inputs<'_>, out: &mut Outputs) {
+        let mut faults = InputFaults::empty();
+        out.time_us = inputs.time_us;
+        if self
+            .state
+            .last_time_us
+            .is_some_and(|last| inputs.time_us < last)
+        {
+            // Time ran backwards: run nothing, change no state, stand still.
+            faults.insert(InputFaults::TIME_BACKWARDS);
+            self.write_stopped(out, faults);
+            return;
+        }
+        let dt_s = match self.state.last_time_us {
+            Some(last) if inputs.time_us > last => (inputs.time_us - last) as f64 * 1e-6,
+            Some(_) => 0.0,
+            None => self.cfg.step.period_s,
+        };
+        self.state.last_time_us = Some(inputs.time_us);
+        self.state.steps = self.state.steps.wrapping_add(1);
+
+        let mut malformed = false;
+        if let Some(scan) = &inputs.scan {
+            if self.stamp_in_future(
+                inputs.time_us,
+                scan.scan.stamp_us,
+                self.cfg.safety.scan_timeout_s,
+            ) {
+                faults.insert(InputFaults::STAMP_IN_FUTURE);
+            } else if self.process_scan(scan).is_err() {
+                faults.insert(InputFaults::SCAN_INVALID);
+                malformed = true;
+            }
+        }
+        if let Some(frame) = &inputs.frame {
+            if self.stamp_in_future(
+                inputs.time_us,
+                frame.stamp_us,
+                self.cfg.safety.camera_timeout_s,
+            ) {
+                faults.insert(InputFaults::STAMP_IN_FUTURE);
+            } else if self.process_frame(frame).is_err() {
+                faults.insert(InputFaults::CAMERA_INVALID);
+                malformed = true;
+            }
+        }
+        if let Some(odo) = &inputs.odometry
+            && !(odo.v_mps.is_finite() && odo.yaw_rate_radps.is_finite())
+        {
+            faults.insert(InputFaults::ODOMETRY_INVALID);
+        }
+
+        let age = |stamp: Option<i64>| stamp.map(|s| (inputs.time_us - s).max(0) as f64 * 1e-6);
+        let scan_age_s = age(self.state.scan_stamp_us);
+        let camera_age_s = age(self.state.frame_stamp_us);
+        let scan_fresh = self.cfg.safety.scan_fresh(scan_age_s);
+        let camera_fresh = self.cfg.safety.camera_fresh(camera_age_s);
+        match scan_age_s {
+            None => faults.insert(InputFaults::SCAN_MISSING),
+            Some(_) if !scan_fresh => faults.insert(InputFaults::SCAN_STALE),
+            _ => {}
+        }
+        match camera_age_s {
+            None => faults.insert(InputFaults::CAMERA_MISSING),
+            Some(_) if !camera_fresh => faults.insert(InputFaults::CAMERA_STALE),
+            _ => {}
+        }
+
+        let lidar = scan_fresh.then_some(LidarSummary {
+            nearest_ahead_m: self.state.lidar.nearest_ahead_m,
+            direction_rad: self.state.lidar.direction_rad,
+        });
+        let vision = camera_fresh.then_some(VisionSummary {
+            track_found: self.state.vision.track_found,
+        });
+        let decision = self.arbiter.decide(lidar.as_ref(), vision.as_ref());
+        let (v_cmd, w_cmd) = self.command(decision.mode, dt_s, inputs.odometry.as_ref());
+        let safe = self.safety.apply(&SafetyInput {
+            decision,
+            v_mps: v_cmd,
+            omega_radps: w_cmd,
+            scan_age_s,
+            camera_age_s,
+            nearest_ahead_m: self.state.lidar.nearest_ahead_m,
+            input_fault: false,
+            dt_s,
+        });
+        let (mode, reason) = if malformed && matches!(safe.mode, Mode::Stop) {
+            // A stop that a malformed input caused or shares: report it as a fault.
+            (Mode::Fault, Reason::InvalidInput)
+        } else {
+            (safe.mode, safe.reason)
+        };
+        out.v_mps = safe.v_mps;
+        out.omega_radps = safe.omega_radps;
+        self.write_wheels(out);
+        out.mode = mode;
+        out.reason = reason;
+        out.faults = faults;
+        out.safety = safe.flags;
+        if scan_fresh {
+            out.lidar_direction_rad = self.state.lidar.direction_rad;
+            out.obstacles.clone_from(&self.state.obstacles);
+            out.intervals.clone_from(&self.state.intervals);
+        } else {
+            out.lidar_direction_rad = None;
+            out.obstacles.clear();
+            out.intervals.clear();
+        }
+        out.vision = if camera_fresh {
+            self.state.vision
+        } else {
+            VisionDiagnostics::default()
+        };
+    }
+
+    fn stamp_in_future(&self, now_us: i64, stamp_us: i64, timeout_s: f64) -> bool {
+        (stamp_us.saturating_sub(now_us)) as f64 * 1e-6 > timeout_s
+    }
+
+    /// Runs the LiDAR pipeline on a new scan and keeps its result.
+    fn process_scan(&mut self, scan: &ScanInput<'_>) -> Result<(), ()> {
+        let s = &scan.scan;
+        let ok = !s.ranges_m.is_empty()
+            && s.angle_min_rad.is_finite()
+            && s.angle_increment_rad.is_finite()
+            && s.angle_increment_rad > 0.0
+            && s.intensities.is_none_or(|i| i.len() == s.ranges_m.len())
+            && scan.sensor_pose.x_m.is_finite()
+            && scan.sensor_pose.y_m.is_finite()
+            && scan.sensor_pose.yaw_rad.is_finite();
+        if !ok {
+            return Err(());
+        }
+        // Wiring point for `pipeline::lidar::LidarPipeline` (lands with the LiDAR half).
+        self.state.scan_stamp_us = Some(s.stamp_us);
+        Ok(())
+    }
+
+    /// Runs the vision pipeline on a new frame and keeps its result.
+    fn process_frame(&mut self, frame: &FrameView<'_>) -> Result<(), ()> {
+        frame.validate().map_err(|_| ())?;
+        // Wiring point for `pipeline::vision::VisionPipeline` (lands with the vision half).
+        self.state.frame_stamp_us = Some(frame.stamp_us);
+        Ok(())
+    }
+
+    /// The command before the safety layer for the arbiter's mode.
+    fn command(&mut self, mode: Mode, _dt_s: f64, _odo: Option<&Odometry>) -> (f64, f64) {
+        match mode {
+            Mode::Track | Mode::Avoid | Mode::Stop | Mode::Fault => (0.0, 0.0),
+        }
+    }
+
+    fn write_wheels(&self, out: &mut Outputs) {
+        out.wheel_left_radps = 0.0;
+        out.wheel_right_radps = 0.0;
+        out.wheel_left_rpm = 0.0;
+        out.wheel_right_rpm = 0.0;
+    }
+
+    fn write_stopped(&mut self, out: &mut Outputs, faults: InputFaults) {
+        self.safety.reset();
+        out.v_mps = 0.0;
+        out.omega_radps = 0.0;
+        self.write_wheels(out);
+        out.mode = Mode::Fault;
+        out.reason = Reason::InvalidInput;
+        out.faults = faults;
+        out.safety = SafetyFlags::STOP_INPUT_FAULT;
+        out.lidar_direction_rad = None;
+        out.obstacles.clear();
+        out.intervals.clear();
+        out.vision = VisionDiagnostics::default();
+    }
+}
