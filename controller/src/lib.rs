@@ -14,6 +14,7 @@
 pub mod cluster;
 pub mod config;
 pub mod control;
+pub mod ffi;
 pub mod geometry;
 pub mod lidar;
 pub mod math;
