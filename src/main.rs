@@ -20,6 +20,8 @@ struct Args {
 enum Command {
     /// Print or check the controller configuration.
     Config(cli::config::ConfigArgs),
+    /// Replay a step recording through the controller and print its outputs.
+    Step(cli::step::StepArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,5 +38,6 @@ fn main() -> std::process::ExitCode {
 fn run(args: Args) -> Result<std::process::ExitCode> {
     match args.command {
         Command::Config(a) => cli::config::run(a),
+        Command::Step(a) => cli::step::run(a),
     }
 }
