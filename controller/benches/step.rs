@@ -28,7 +28,7 @@ fn full_steps() -> Vec<RecordedStep> {
             let t = k as i64 * PERIOD_US;
             RecordedStep {
                 time_us: t,
-                scan: Some((common::scan(k, 3200, t - 10_000), common::LIDAR_POSE)),
+                scan: Some((common::scan(k, 3200, t - 10_000), Some(common::LIDAR_POSE))),
                 frame: Some(common::frame(k, 640, 480, t - 20_000)),
                 odometry: Some(agrinav_controller::step::Odometry {
                     v_mps: 0.2,

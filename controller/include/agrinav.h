@@ -196,7 +196,10 @@ typedef struct AgrinavScan {
   const float *intensities;
   // 0, or equal to `ranges_len`.
   size_t intensities_len;
-  // Where the LiDAR sits on the robot.
+  // 1: `sensor_pose` is where the LiDAR sits on the robot; 0: use the calibrated pose of the
+  // configuration's `[lidar]` section.
+  uint32_t has_sensor_pose;
+  // The LiDAR's pose, read when `has_sensor_pose` is 1.
   struct AgrinavPose sensor_pose;
 } AgrinavScan;
 
@@ -240,16 +243,12 @@ typedef struct AgrinavInputs {
 
 // Vision diagnostics of the newest fresh frame.
 typedef struct AgrinavVision {
-  // 1 when a fresh frame stands behind these numbers.
-  uint32_t valid;
-  // 1 when the track was segmented.
-  uint32_t track_found;
   // Track pixels after erosion.
-  uint32_t track_pixels;
+  uint64_t track_pixels;
   // PCLeft (Eq. 26).
-  uint32_t pc_left;
+  double pc_left;
   // PCRight (Eq. 26).
-  uint32_t pc_right;
+  double pc_right;
   // Otsu threshold on H, in [0, 1].
   double hue_threshold;
   // Fuzzy speed output (m/s).
@@ -260,6 +259,12 @@ typedef struct AgrinavVision {
   double lateral_offset_m;
   // Track direction (rad, robot frame).
   double track_angle_rad;
+  // 1 when a fresh frame stands behind these numbers.
+  uint32_t valid;
+  // 1 when the track was segmented.
+  uint32_t track_found;
+  // 1 when the track was projected to the ground (offset and angle are meaningful).
+  uint32_t geometry_valid;
 } AgrinavVision;
 
 // One step's outputs (the obstacle and interval lists are read with `agrinav_obstacles` and

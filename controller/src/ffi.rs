@@ -172,7 +172,10 @@ pub struct AgrinavScan {
     pub intensities: *const f32,
     /// 0, or equal to `ranges_len`.
     pub intensities_len: usize,
-    /// Where the LiDAR sits on the robot.
+    /// 1: `sensor_pose` is where the LiDAR sits on the robot; 0: use the calibrated pose of the
+    /// configuration's `[lidar]` section.
+    pub has_sensor_pose: u32,
+    /// The LiDAR's pose, read when `has_sensor_pose` is 1.
     pub sensor_pose: AgrinavPose,
 }
 
@@ -250,16 +253,12 @@ pub struct AgrinavInterval {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default)]
 pub struct AgrinavVision {
-    /// 1 when a fresh frame stands behind these numbers.
-    pub valid: u32,
-    /// 1 when the track was segmented.
-    pub track_found: u32,
     /// Track pixels after erosion.
-    pub track_pixels: u32,
+    pub track_pixels: u64,
     /// PCLeft (Eq. 26).
-    pub pc_left: u32,
+    pub pc_left: f64,
     /// PCRight (Eq. 26).
-    pub pc_right: u32,
+    pub pc_right: f64,
     /// Otsu threshold on H, in [0, 1].
     pub hue_threshold: f64,
     /// Fuzzy speed output (m/s).
@@ -270,6 +269,12 @@ pub struct AgrinavVision {
     pub lateral_offset_m: f64,
     /// Track direction (rad, robot frame).
     pub track_angle_rad: f64,
+    /// 1 when a fresh frame stands behind these numbers.
+    pub valid: u32,
+    /// 1 when the track was segmented.
+    pub track_found: u32,
+    /// 1 when the track was projected to the ground (offset and angle are meaningful).
+    pub geometry_valid: u32,
 }
 
 /// One step's outputs (the obstacle and interval lists are read with `agrinav_obstacles` and
@@ -637,10 +642,14 @@ unsafe fn convert_inputs<'a>(inp: &'a AgrinavInputs) -> Result<Inputs<'a>, Agrin
                     ranges_m: ranges,
                     intensities: (!intens.is_empty()).then_some(intens),
                 },
-                sensor_pose: SensorPose {
-                    x_m: s.sensor_pose.x_m,
-                    y_m: s.sensor_pose.y_m,
-                    yaw_rad: s.sensor_pose.yaw_rad,
+                sensor_pose: match s.has_sensor_pose {
+                    0 => None,
+                    1 => Some(SensorPose {
+                        x_m: s.sensor_pose.x_m,
+                        y_m: s.sensor_pose.y_m,
+                        yaw_rad: s.sensor_pose.yaw_rad,
+                    }),
+                    _ => return Err(AgrinavStatus::InvalidArgument),
                 },
             })
         }
@@ -711,6 +720,7 @@ pub fn c_outputs(o: &Outputs) -> AgrinavOutputs {
         vision: AgrinavVision {
             valid: v.valid as u32,
             track_found: v.track_found as u32,
+            geometry_valid: v.geometry_valid as u32,
             track_pixels: v.track_pixels,
             pc_left: v.pc_left,
             pc_right: v.pc_right,

@@ -62,8 +62,9 @@ pub struct SensorPose {
 pub struct ScanInput<'a> {
     /// The scan (borrowed; the controller copies what it keeps).
     pub scan: ScanView<'a>,
-    /// The LiDAR's pose on the robot.
-    pub sensor_pose: SensorPose,
+    /// The LiDAR's pose on the robot, when the caller knows it (a plant model, a tf tree);
+    /// `None` uses the calibrated pose of the `[lidar]` config section (Eq. 4).
+    pub sensor_pose: Option<SensorPose>,
 }
 
 /// Odometry as measured by the wheels and gyro (Eq. 13: v_A, θ_A).
@@ -164,12 +165,15 @@ pub struct VisionDiagnostics {
     pub track_found: bool,
     /// Otsu threshold on the H channel (Eq. 24), normalised to [0, 1].
     pub hue_threshold: f64,
+    /// The camera model projected the track to the ground: `lateral_offset_m` and
+    /// `track_angle_rad` are meaningful (Eq. 15-18 can be used).
+    pub geometry_valid: bool,
     /// Track pixels after erosion.
-    pub track_pixels: u32,
-    /// PCLeft of Eq. (26).
-    pub pc_left: u32,
+    pub track_pixels: u64,
+    /// PCLeft of Eq. (26): mean track pixels left of the seed column over the scan lines.
+    pub pc_left: f64,
     /// PCRight of Eq. (26).
-    pub pc_right: u32,
+    pub pc_right: f64,
     /// Fuzzy speed output v (m/s), Table 3.
     pub v_vis_mps: f64,
     /// Fuzzy angle output θ (deg), Table 3.
@@ -259,10 +263,12 @@ impl Outputs {
         let d = &self.vision;
         let _ = write!(
             out,
-            " vis={} {} {} {} {}",
-            d.valid as u32, d.track_found as u32, d.track_pixels, d.pc_left, d.pc_right
+            " vis={} {} {} {}",
+            d.valid as u32, d.track_found as u32, d.geometry_valid as u32, d.track_pixels
         );
         for v in [
+            d.pc_left,
+            d.pc_right,
             d.hue_threshold,
             d.v_vis_mps,
             d.theta_vis_deg,
@@ -504,9 +510,9 @@ impl Controller {
             && s.angle_increment_rad.is_finite()
             && s.angle_increment_rad > 0.0
             && s.intensities.is_none_or(|i| i.len() == s.ranges_m.len())
-            && scan.sensor_pose.x_m.is_finite()
-            && scan.sensor_pose.y_m.is_finite()
-            && scan.sensor_pose.yaw_rad.is_finite();
+            && scan
+                .sensor_pose
+                .is_none_or(|p| p.x_m.is_finite() && p.y_m.is_finite() && p.yaw_rad.is_finite());
         if !ok {
             return Err(());
         }

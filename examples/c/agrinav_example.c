@@ -132,6 +132,8 @@ static step_rec *parse(const uint8_t *data, size_t len, size_t *count) {
       s->scan.ranges_len = nr;
       s->scan.intensities = ni ? s->intensities : NULL;
       s->scan.intensities_len = ni;
+      const uint8_t *has_pose = take(&r, 1);
+      s->scan.has_sensor_pose = has_pose ? *has_pose != 0 : 0;
       s->scan.sensor_pose.x_m = rd_f64(&r);
       s->scan.sensor_pose.y_m = rd_f64(&r);
       s->scan.sensor_pose.yaw_rad = rd_f64(&r);
@@ -222,7 +224,9 @@ static void print_line(const AgrinavOutputs *o, const AgrinavObstacle *obs, size
     hex(iv[i].end_rad);
   }
   const AgrinavVision *v = &o->vision;
-  printf(" vis=%u %u %u %u %u", v->valid, v->track_found, v->track_pixels, v->pc_left, v->pc_right);
+  printf(" vis=%u %u %u %" PRIu64, v->valid, v->track_found, v->geometry_valid, v->track_pixels);
+  hex(v->pc_left);
+  hex(v->pc_right);
   hex(v->hue_threshold);
   hex(v->v_vis_mps);
   hex(v->theta_vis_deg);

@@ -28,6 +28,7 @@ class Scan(C.Structure):
         ("ranges_len", C.c_size_t),
         ("intensities", C.POINTER(C.c_float)),
         ("intensities_len", C.c_size_t),
+        ("has_sensor_pose", C.c_uint32),
         ("sensor_pose", Pose),
     ]
 
@@ -73,16 +74,17 @@ class Interval(C.Structure):
 
 class Vision(C.Structure):
     _fields_ = [
-        ("valid", C.c_uint32),
-        ("track_found", C.c_uint32),
-        ("track_pixels", C.c_uint32),
-        ("pc_left", C.c_uint32),
-        ("pc_right", C.c_uint32),
+        ("track_pixels", C.c_uint64),
+        ("pc_left", C.c_double),
+        ("pc_right", C.c_double),
         ("hue_threshold", C.c_double),
         ("v_vis_mps", C.c_double),
         ("theta_vis_deg", C.c_double),
         ("lateral_offset_m", C.c_double),
         ("track_angle_rad", C.c_double),
+        ("valid", C.c_uint32),
+        ("track_found", C.c_uint32),
+        ("geometry_valid", C.c_uint32),
     ]
 
 
@@ -167,12 +169,18 @@ def encode(steps):
         if s["scan"] is not None:
             stamp, a0, inc, ranges = s["scan"]
             out += struct.pack("<qddffI", stamp, a0, inc, 0.15, 30.0, len(ranges))
-            out += ranges.tobytes() + struct.pack("<I", 0) + struct.pack("<ddd", 0.1, 0.0, 0.0)
+            # every third scan leaves the pose to the config ([lidar] pose_*)
+            has_pose = int(k_of(s) % 3 != 0)
+            out += ranges.tobytes() + struct.pack("<IB", 0, has_pose) + struct.pack("<ddd", 0.1, 0.0, 0.0)
         if s["frame"] is not None:
             stamp, w, h, data = s["frame"]
             out += struct.pack("<qIIIII", stamp, w, h, 3 * w, 1, len(data)) + data
         out += struct.pack("<dd", *s["odometry"])
     return bytes(out)
+
+
+def k_of(step):
+    return step["time_us"] // 100_000
 
 
 def hexd(v):
@@ -191,8 +199,8 @@ def canonical(o, obs, iv):
     for i in iv:
         line += hexd(i.start_rad) + hexd(i.end_rad)
     v = o.vision
-    line += " vis=%d %d %d %d %d" % (v.valid, v.track_found, v.track_pixels, v.pc_left, v.pc_right)
-    for x in (v.hue_threshold, v.v_vis_mps, v.theta_vis_deg, v.lateral_offset_m, v.track_angle_rad):
+    line += " vis=%d %d %d %d" % (v.valid, v.track_found, v.geometry_valid, v.track_pixels)
+    for x in (v.pc_left, v.pc_right, v.hue_threshold, v.v_vis_mps, v.theta_vis_deg, v.lateral_offset_m, v.track_angle_rad):
         line += hexd(x)
     return line + "\n"
 
@@ -227,7 +235,7 @@ def test_ctypes_replay_matches_rust_bit_for_bit(tmp_path):
             buf = np.ascontiguousarray(ranges, dtype=np.float32)
             keep.append(buf)
             scan = Scan(stamp, a0, inc, 0.15, 30.0, buf.ctypes.data_as(C.POINTER(C.c_float)), len(buf),
-                        None, 0, Pose(0.1, 0.0, 0.0))
+                        None, 0, int(k_of(s) % 3 != 0), Pose(0.1, 0.0, 0.0))
             keep.append(scan)
             inp.scan = C.pointer(scan)
         if s["frame"] is not None:
@@ -267,7 +275,7 @@ def test_ctypes_sees_status_codes_and_config_errors():
     assert st == 0
     out = Outputs()
     assert lib.agrinav_step(h, None, C.byref(out)) == 1  # NULL inputs
-    scan = Scan(0, 0.0, 0.01, 0.1, 30.0, None, 10, None, 0, Pose())
+    scan = Scan(0, 0.0, 0.01, 0.1, 30.0, None, 10, None, 0, 0, Pose())
     inp = Inputs(time_us=0, scan=C.pointer(scan))
     assert lib.agrinav_step(h, C.byref(inp), C.byref(out)) == 1  # NULL ranges with 10 beams
     ranges = (C.c_float * 10)()

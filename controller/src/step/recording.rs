@@ -7,7 +7,8 @@
 //! per step: `i64 time_us`, `u8 present` (bit 0 scan, bit 1 frame, bit 2 odometry), then if
 //! present, in that order:
 //! * scan: `i64 stamp_us, f64 angle_min_rad, f64 angle_increment_rad, f32 range_min_m,
-//!   f32 range_max_m, u32 n, f32 ranges[n], u32 ni, f32 intensities[ni], f64 pose x_m, y_m, yaw_rad`;
+//!   f32 range_max_m, u32 n, f32 ranges[n], u32 ni, f32 intensities[ni], u8 has_pose,
+//!   f64 pose x_m, y_m, yaw_rad` (the pose is written, as zeros, even when `has_pose` is 0);
 //! * frame: `i64 stamp_us, u32 width, u32 height, u32 stride_bytes, u32 pixel_format
 //!   (PixelFormat as u32), u32 len, u8 data[len]`;
 //! * odometry: `f64 v_mps, f64 yaw_rate_radps`.
@@ -67,8 +68,8 @@ pub struct RecordedFrame {
 pub struct RecordedStep {
     /// Step time (µs).
     pub time_us: i64,
-    /// New scan and LiDAR pose.
-    pub scan: Option<(Scan, SensorPose)>,
+    /// New scan and, if known, the LiDAR's pose.
+    pub scan: Option<(Scan, Option<SensorPose>)>,
     /// New frame.
     pub frame: Option<RecordedFrame>,
     /// Odometry.
@@ -132,7 +133,9 @@ pub fn encode(steps: &[RecordedStep]) -> Vec<u8> {
                     b.extend_from_slice(&r.to_le_bytes());
                 }
             }
-            for v in [pose.x_m, pose.y_m, pose.yaw_rad] {
+            b.push(pose.is_some() as u8);
+            let p = pose.unwrap_or_default();
+            for v in [p.x_m, p.y_m, p.yaw_rad] {
                 b.extend_from_slice(&v.to_le_bytes());
             }
         }
@@ -226,11 +229,13 @@ pub fn decode(data: &[u8]) -> Result<Vec<RecordedStep>, RecordingError> {
             let range_max_m = r.f32()?;
             let ranges_m = r.f32s()?;
             let intensities = r.f32s()?;
+            let [has_pose] = r.take::<1>()?;
             let pose = SensorPose {
                 x_m: r.f64()?,
                 y_m: r.f64()?,
                 yaw_rad: r.f64()?,
             };
+            let pose = (has_pose != 0).then_some(pose);
             st.scan = Some((
                 Scan {
                     stamp_us,
@@ -300,11 +305,11 @@ mod tests {
                         ranges_m: vec![1.0, f32::INFINITY, 0.0],
                         intensities: vec![],
                     },
-                    SensorPose {
+                    Some(SensorPose {
                         x_m: 0.1,
                         y_m: 0.0,
                         yaw_rad: 3.1,
-                    },
+                    }),
                 )),
                 frame: None,
                 odometry: Some(Odometry {

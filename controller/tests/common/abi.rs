@@ -120,11 +120,12 @@ impl CStep {
                     s.intensities.as_ptr()
                 },
                 intensities_len: s.intensities.len(),
-                sensor_pose: AgrinavPose {
+                has_sensor_pose: p.is_some() as u32,
+                sensor_pose: p.map_or(AgrinavPose::default(), |p| AgrinavPose {
                     x_m: p.x_m,
                     y_m: p.y_m,
                     yaw_rad: p.yaw_rad,
-                },
+                }),
             }),
             frame: st.frame.as_ref().map(|f| AgrinavFrame {
                 stamp_us: f.stamp_us + shift_us,
@@ -202,10 +203,12 @@ pub fn canonical_line(
     let v = &o.vision;
     let _ = write!(
         out,
-        " vis={} {} {} {} {}",
-        v.valid, v.track_found, v.track_pixels, v.pc_left, v.pc_right
+        " vis={} {} {} {}",
+        v.valid, v.track_found, v.geometry_valid, v.track_pixels
     );
     for x in [
+        v.pc_left,
+        v.pc_right,
         v.hue_threshold,
         v.v_vis_mps,
         v.theta_vis_deg,

@@ -139,7 +139,8 @@ pub fn sequence(steps: usize, beams: usize, width: u32, height: u32) -> Vec<Reco
             if k == 50 {
                 s.angle_increment_rad = f64::NAN; // malformed
             }
-            st.scan = Some((s, LIDAR_POSE));
+            // the pose rides along on most scans; every tenth scan relies on the config's
+            st.scan = Some((s, (k % 10 != 1).then_some(LIDAR_POSE)));
         }
         if !dropout && k % 2 == 0 {
             let mut f = frame(k, width, height, time_us - 30_000);
