@@ -24,6 +24,8 @@ enum Command {
     Inspect(cli::inspect::InspectArgs),
     /// Estimate the LiDAR pose on the robot from calibration targets (Eq. 4).
     CalibrateLidar(cli::calibrate::CalibrateArgs),
+    /// Replay a step recording through the controller and print its outputs.
+    Step(cli::step::StepArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -42,5 +44,6 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::Config(a) => cli::config::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
         Command::CalibrateLidar(a) => cli::calibrate::run(a),
+        Command::Step(a) => cli::step::run(a),
     }
 }

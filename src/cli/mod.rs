@@ -5,3 +5,4 @@ pub mod common;
 pub mod config;
 pub mod inspect;
 pub mod inspect_image;
+pub mod step;
