@@ -110,6 +110,14 @@ pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<
     }
 }
 
+/// The bounding-box diagonal and the smallest grid cell used on it (which keeps cell coordinates
+/// far from i64 overflow for any input).
+fn extent_and_min_cell(points: &[Point2]) -> (Real, Real) {
+    let (x0, y0, x1, y1) = bounds(points);
+    let extent = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
+    (extent, if extent > 0.0 { extent * 1e-9 } else { 1.0 })
+}
+
 /// Reusable exact density-peak clustering (buffers kept between scans).
 #[derive(Debug, Clone, Default)]
 pub struct DensityPeaks {
@@ -134,10 +142,7 @@ impl DensityPeaks {
     /// Clusters `points` (finite, in scan order) by the definition in the module doc.
     pub fn run(&mut self, points: &[Point2], cfg: &ClusterConfig) -> &DpcResult {
         let n = points.len();
-        let (x0, y0, x1, y1) = bounds(points);
-        let extent = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
-        // Smallest cell: keeps cell coordinates far from i64 overflow for any input.
-        let min_cell = if extent > 0.0 { extent * 1e-9 } else { 1.0 };
+        let (extent, min_cell) = extent_and_min_cell(points);
         self.result.dc_m = self.cutoff(points, cfg.dc_quantile, extent, min_cell);
         let dc = self.result.dc_m;
 
@@ -239,6 +244,12 @@ impl DensityPeaks {
         self.pending = pending;
         assign_labels(cfg, &mut self.result, &mut self.counts);
         &self.result
+    }
+
+    /// d_c alone (the exact quantile search of the module doc), for benchmarks and tools.
+    pub fn cutoff_distance(&mut self, points: &[Point2], quantile: Real) -> Real {
+        let (extent, min_cell) = extent_and_min_cell(points);
+        self.cutoff(points, quantile, extent, min_cell)
     }
 
     /// Exact d_c without the all-pairs list (see the module doc).

@@ -7,9 +7,9 @@ use super::dpc::{DpcResult, dc_rank};
 use super::grid::dist;
 use crate::math::{Point2, Real};
 
-/// Density-peak clustering by brute force: every pairwise distance materialised and sorted, ρ and
-/// δ by double loops. Same definition as [`super::dpc`].
-pub fn dpc_brute_force(points: &[Point2], cfg: &ClusterConfig) -> DpcResult {
+/// d_c by brute force: all `n(n−1)/2` distances materialised and sorted ascending, the one at rank
+/// `round(q·(P−1))` taken; 0 with fewer than two points.
+pub fn cutoff_brute_force(points: &[Point2], quantile: Real) -> Real {
     let n = points.len();
     let mut all = Vec::with_capacity(n * n.saturating_sub(1) / 2);
     for i in 0..n {
@@ -18,11 +18,18 @@ pub fn dpc_brute_force(points: &[Point2], cfg: &ClusterConfig) -> DpcResult {
         }
     }
     all.sort_by(Real::total_cmp);
-    let dc = if all.is_empty() {
+    if all.is_empty() {
         0.0
     } else {
-        all[dc_rank(all.len(), cfg.dc_quantile)]
-    };
+        all[dc_rank(all.len(), quantile)]
+    }
+}
+
+/// Density-peak clustering by brute force: every pairwise distance materialised and sorted, ρ and
+/// δ by double loops. Same definition as [`super::dpc`].
+pub fn dpc_brute_force(points: &[Point2], cfg: &ClusterConfig) -> DpcResult {
+    let n = points.len();
+    let dc = cutoff_brute_force(points, cfg.dc_quantile);
     let rho: Vec<u32> = (0..n)
         .map(|i| {
             (0..n)
