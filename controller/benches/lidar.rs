@@ -42,13 +42,17 @@ fn dpc(c: &mut Criterion) {
     let mut g = c.benchmark_group("dpc");
     g.sample_size(10);
     g.warm_up_time(Duration::from_millis(500));
-    g.measurement_time(Duration::from_secs(3));
+    g.measurement_time(Duration::from_secs(2));
     for n in [500usize, 3200, 10_000] {
         let pts = clustered_points(n, 42);
         let mut fast = DensityPeaks::default();
         // The benchmark is only meaningful if both compute the same thing.
         let reference = dpc_brute_force(&pts, &cfg);
-        assert_eq!(fast.run(&pts, &cfg), &reference, "fast != brute force at n = {n}");
+        assert_eq!(
+            fast.run(&pts, &cfg),
+            &reference,
+            "fast != brute force at n = {n}"
+        );
         eprintln!(
             "dpc n = {n}: d_c = {:.4} m, {} clusters",
             reference.dc_m,
@@ -63,9 +67,13 @@ fn dpc(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("dc_fast", n), &pts, |b, pts| {
             b.iter(|| black_box(fast.cutoff_distance(black_box(pts), cfg.dc_quantile)))
         });
-        g.bench_with_input(BenchmarkId::new("dc_brute_force", n), &pts, |b, pts| {
-            b.iter(|| black_box(cutoff_brute_force(black_box(pts), cfg.dc_quantile)))
-        });
+        // At 10 000 points sorting all 5·10⁷ pairs alone takes seconds; the full brute-force run
+        // above already includes it, so the d_c-only reference stops at 3200.
+        if n <= 3200 {
+            g.bench_with_input(BenchmarkId::new("dc_brute_force", n), &pts, |b, pts| {
+                b.iter(|| black_box(cutoff_brute_force(black_box(pts), cfg.dc_quantile)))
+            });
+        }
     }
     g.finish();
 }

@@ -69,8 +69,13 @@ pub fn density_order(rho: &[u32], order: &mut Vec<u32>) {
 }
 
 /// Centres, label propagation and the `min_points` filter, on a result whose `rho`, `delta_m`,
-/// `order` and `parent` are filled in. `counts` is scratch.
-pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<usize>) {
+/// `order` and `parent` are filled in. `counts` and `renumber` are scratch.
+pub fn assign_labels(
+    cfg: &ClusterConfig,
+    res: &mut DpcResult,
+    counts: &mut Vec<usize>,
+    renumber: &mut Vec<Option<u32>>,
+) {
     let n = res.rho.len();
     res.labels.clear();
     res.labels.resize(n, None);
@@ -92,7 +97,8 @@ pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<
         }
     }
     // Renumber the clusters that are big enough, in the order of their centres.
-    let mut renumber = vec![None; counts.len()];
+    renumber.clear();
+    renumber.resize(counts.len(), None);
     let mut next = 0u32;
     for &i in &res.order {
         let i = i as usize;
@@ -128,6 +134,7 @@ pub struct DensityPeaks {
     pos: Vec<u32>,
     pending: Vec<u32>,
     counts: Vec<usize>,
+    renumber: Vec<Option<u32>>,
 }
 
 /// Below this many points the O(n²) scans are as fast as the grids.
@@ -190,8 +197,13 @@ impl DensityPeaks {
                 if tiers_built == self.tiers.len() {
                     self.tiers.push(CellGrid::default());
                 }
-                let grid = &mut self.tiers[tiers_built];
-                grid.build(points, tier_cell);
+                let grid = if tiers_built == 0 && dc > 0.0 && self.grid.cell() == tier_cell {
+                    // The ρ grid already has this cell size.
+                    &self.grid
+                } else {
+                    self.tiers[tiers_built].build(points, tier_cell);
+                    &self.tiers[tiers_built]
+                };
                 tiers_built += 1;
                 let last = tier_cell >= extent;
                 let pos = &self.pos;
@@ -242,7 +254,7 @@ impl DensityPeaks {
             }
         }
         self.pending = pending;
-        assign_labels(cfg, &mut self.result, &mut self.counts);
+        assign_labels(cfg, &mut self.result, &mut self.counts, &mut self.renumber);
         &self.result
     }
 
@@ -300,7 +312,9 @@ impl DensityPeaks {
                 r = next;
             }
             let r = chosen.or(hi).unwrap_or(extent.max(min_cell));
-            self.grid.build(points, r.max(min_cell));
+            if self.grid.cell() != r.max(min_cell) {
+                self.grid.build(points, r.max(min_cell));
+            }
             for (i, p) in points.iter().enumerate() {
                 let pairs = &mut self.pairs;
                 self.grid.for_each_near(p, |j| {

@@ -10,10 +10,11 @@ pub struct CellGrid {
     cell: Real,
     min_x: Real,
     min_y: Real,
-    /// (row, column, point index), sorted.
-    entries: Vec<(i64, i64, u32)>,
-    /// (row, column, first entry, end entry), sorted.
-    cells: Vec<(i64, i64, u32, u32)>,
+    /// (cell key, point index), sorted. Key = row << 32 | column, both offset by 1 so that the
+    /// neighbours of row/column 0 do not underflow.
+    entries: Vec<(u64, u32)>,
+    /// (cell key, first entry, end entry), sorted.
+    cells: Vec<(u64, u32, u32)>,
 }
 
 /// The distance every clustering stage uses: `sqrt(dx² + dy²)` (symmetric bit for bit).
@@ -35,6 +36,9 @@ pub fn bounds(points: &[Point2]) -> (Real, Real, Real, Real) {
     )
 }
 
+/// Cell coordinates stay below this (the caller's smallest cell is 1e-9 of the extent).
+const MAX_COORD: Real = (1u64 << 31) as Real;
+
 impl CellGrid {
     /// Side of the cells.
     pub fn cell(&self) -> Real {
@@ -49,44 +53,40 @@ impl CellGrid {
         self.min_y = min_y;
         self.entries.clear();
         for (i, p) in points.iter().enumerate() {
-            let (r, c) = self.key(p);
-            self.entries.push((r, c, i as u32));
+            let (r, c) = self.coords(p);
+            self.entries.push((key(r, c), i as u32));
         }
         self.entries.sort_unstable();
         self.cells.clear();
         let mut start = 0usize;
         for k in 1..=self.entries.len() {
-            let boundary = k == self.entries.len()
-                || (self.entries[k].0, self.entries[k].1)
-                    != (self.entries[start].0, self.entries[start].1);
-            if boundary {
-                let (r, c, _) = self.entries[start];
-                self.cells.push((r, c, start as u32, k as u32));
+            if k == self.entries.len() || self.entries[k].0 != self.entries[start].0 {
+                self.cells
+                    .push((self.entries[start].0, start as u32, k as u32));
                 start = k;
             }
         }
     }
 
-    fn key(&self, p: &Point2) -> (i64, i64) {
-        (
-            ((p.y - self.min_y) / self.cell).floor() as i64,
-            ((p.x - self.min_x) / self.cell).floor() as i64,
-        )
+    /// Row and column of `p`, offset by 1 (NaN and out-of-range inputs clamp, never panic).
+    fn coords(&self, p: &Point2) -> (u64, u64) {
+        let f = |v: Real| (v / self.cell).floor().clamp(0.0, MAX_COORD) as u64 + 1;
+        (f(p.y - self.min_y), f(p.x - self.min_x))
     }
 
     /// Calls `f(j)` for every point `j` in the 3×3 cells around `p` (including `p` itself if it
     /// is in the grid) until `f` returns `false`. Returns `false` if stopped early.
+    #[inline]
     pub fn for_each_near(&self, p: &Point2, mut f: impl FnMut(u32) -> bool) -> bool {
-        let (r, c) = self.key(p);
+        let (r, c) = self.coords(p);
         for row in r - 1..=r + 1 {
-            let first = self
-                .cells
-                .partition_point(|&(cr, cc, _, _)| (cr, cc) < (row, c - 1));
-            for &(cr, cc, s, e) in &self.cells[first..] {
-                if cr != row || cc > c + 1 {
+            let (lo, hi) = (key(row, c - 1), key(row, c + 1));
+            let first = self.cells.partition_point(|&(k, _, _)| k < lo);
+            for &(k, s, e) in &self.cells[first..] {
+                if k > hi {
                     break;
                 }
-                for &(_, _, j) in &self.entries[s as usize..e as usize] {
+                for &(_, j) in &self.entries[s as usize..e as usize] {
                     if !f(j) {
                         return false;
                     }
@@ -95,4 +95,9 @@ impl CellGrid {
         }
         true
     }
+}
+
+#[inline]
+fn key(row: u64, col: u64) -> u64 {
+    (row << 32) | col
 }

@@ -76,17 +76,20 @@ impl MedianFilter {
 }
 
 /// Eq. (5) for one beam: `x` if it is strictly between the window's minimum and maximum, else the
-/// window's lower median. `window` holds the valid ranges of the window (including `x`) and is
-/// sorted in place.
+/// window's lower median. `window` holds the valid ranges of the window (including `x`); it is
+/// reordered in place (a selection, not a full sort, and only when `x` is an extreme).
 pub fn improved_median_value(x: f32, window: &mut [f32]) -> f32 {
     if window.is_empty() {
         return x;
     }
-    window.sort_unstable_by(f32::total_cmp);
-    let min = window[0];
-    let max = window[window.len() - 1];
+    let (min, max) = window
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
     if x == min || x == max {
-        window[(window.len() - 1) / 2]
+        let mid = (window.len() - 1) / 2;
+        *window.select_nth_unstable_by(mid, f32::total_cmp).1
     } else {
         x
     }
@@ -173,6 +176,61 @@ mod tests {
     fn zero_window_is_identity() {
         let out = run(&[1.0, 5.0, 1.0], 0.01, 0);
         assert_eq!(out, vec![1.0, 5.0, 1.0]);
+    }
+
+    /// The definition, literally: the set of distinct window indices, its valid values sorted.
+    fn reference(ranges: &[f32], inc: f64, s: usize) -> Vec<f32> {
+        let v = view(ranges, inc);
+        let n = ranges.len() as i64;
+        let wrap = covers_full_turn(ranges.len(), inc);
+        (0..n)
+            .map(|i| {
+                let x = ranges[i as usize];
+                if !v.is_valid_range(x) || s == 0 {
+                    return x;
+                }
+                let mut idx: Vec<i64> = (i - s as i64..=i + s as i64)
+                    .filter_map(|j| match (wrap, (0..n).contains(&j)) {
+                        (_, true) => Some(j),
+                        (true, false) => Some(j.rem_euclid(n)),
+                        (false, false) => None,
+                    })
+                    .collect();
+                idx.sort();
+                idx.dedup();
+                let mut w: Vec<f32> = idx
+                    .iter()
+                    .map(|&j| ranges[j as usize])
+                    .filter(|&r| v.is_valid_range(r))
+                    .collect();
+                w.sort_by(f32::total_cmp);
+                if x == w[0] || x == w[w.len() - 1] {
+                    w[(w.len() - 1) / 2]
+                } else {
+                    x
+                }
+            })
+            .collect()
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn equals_the_definition(
+            ranges in proptest::collection::vec(
+                proptest::prop_oneof![0.0f32..12.0, proptest::strategy::Just(f32::NAN), proptest::strategy::Just(0.0f32)],
+                0..60,
+            ),
+            s in 0usize..5,
+            full in proptest::bool::ANY,
+        ) {
+            let inc = if full && !ranges.is_empty() { TAU / ranges.len() as f64 } else { 0.001 };
+            let got = run(&ranges, inc, s);
+            let want = reference(&ranges, inc, s);
+            proptest::prop_assert_eq!(got.len(), want.len());
+            for (a, b) in got.iter().zip(&want) {
+                proptest::prop_assert!(a == b || (a.is_nan() && b.is_nan()), "{got:?} vs {want:?}");
+            }
+        }
     }
 
     #[test]
