@@ -410,6 +410,39 @@ mod tests {
     }
 
     #[test]
+    fn mounting_pose_moves_points_into_the_robot_frame() {
+        // LiDAR 0.2 m ahead of the robot centre, turned 90° left (Eq. 3). The robot stands at the
+        // world origin heading +x, so robot frame = world frame and the tubes must come out where
+        // they stand.
+        let mut cfg = Config::default();
+        cfg.lidar.pose_x_m = 0.2;
+        cfg.lidar.pose_y_m = 0.0;
+        cfg.lidar.pose_yaw_rad = std::f64::consts::FRAC_PI_2;
+        let tubes = &six_tubes()[..3];
+        let scan = scan_circles(
+            Point2::new(0.2, 0.0),
+            std::f64::consts::FRAC_PI_2,
+            tubes,
+            3200,
+            0.0,
+            0.0,
+            1,
+        );
+        let mut p = LidarPipeline::new(&cfg);
+        let out = p.process(&scan.view(), &PlannerRequest::default()).unwrap();
+        assert_eq!(out.obstacles.len(), 3);
+        for t in tubes {
+            assert!(
+                out.obstacles
+                    .iter()
+                    .any(|o| (o.center - t.center).norm() < 0.05),
+                "{:?}",
+                t.center
+            );
+        }
+    }
+
+    #[test]
     fn bad_scans_name_their_field() {
         let mut p = LidarPipeline::new(&Config::default());
         let ranges = [1.0f32; 10];
