@@ -27,6 +27,8 @@ enum InspectWhat {
     Scan(ScanArgs),
     /// Convex hull (Graham scan) and diameter (rotating calipers) of `{"points": [[x, y], ...]}`.
     Hull(HullArgs),
+    /// Run the vision pipeline on a PNG or JPEG image.
+    Image(super::inspect_image::ImageArgs),
 }
 
 /// Arguments of `agrinav inspect scan`.
@@ -58,6 +60,7 @@ pub fn run(a: InspectArgs) -> Result<std::process::ExitCode> {
     let doc = match a.what {
         InspectWhat::Scan(s) => inspect_scan(&s)?,
         InspectWhat::Hull(h) => inspect_hull(&h.file)?,
+        InspectWhat::Image(i) => return super::inspect_image::run(i),
     };
     println!("{}", serde_json::to_string_pretty(&doc)?);
     Ok(std::process::ExitCode::SUCCESS)
