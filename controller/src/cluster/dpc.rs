@@ -69,8 +69,13 @@ pub fn density_order(rho: &[u32], order: &mut Vec<u32>) {
 }
 
 /// Centres, label propagation and the `min_points` filter, on a result whose `rho`, `delta_m`,
-/// `order` and `parent` are filled in. `counts` is scratch.
-pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<usize>) {
+/// `order` and `parent` are filled in. `counts` and `renumber` are scratch.
+pub fn assign_labels(
+    cfg: &ClusterConfig,
+    res: &mut DpcResult,
+    counts: &mut Vec<usize>,
+    renumber: &mut Vec<Option<u32>>,
+) {
     let n = res.rho.len();
     res.labels.clear();
     res.labels.resize(n, None);
@@ -92,7 +97,8 @@ pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<
         }
     }
     // Renumber the clusters that are big enough, in the order of their centres.
-    let mut renumber = vec![None; counts.len()];
+    renumber.clear();
+    renumber.resize(counts.len(), None);
     let mut next = 0u32;
     for &i in &res.order {
         let i = i as usize;
@@ -110,6 +116,14 @@ pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<
     }
 }
 
+/// The bounding-box diagonal and the smallest grid cell used on it (which keeps cell coordinates
+/// far from i64 overflow for any input).
+fn extent_and_min_cell(points: &[Point2]) -> (Real, Real) {
+    let (x0, y0, x1, y1) = bounds(points);
+    let extent = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
+    (extent, if extent > 0.0 { extent * 1e-9 } else { 1.0 })
+}
+
 /// Reusable exact density-peak clustering (buffers kept between scans).
 #[derive(Debug, Clone, Default)]
 pub struct DensityPeaks {
@@ -120,6 +134,7 @@ pub struct DensityPeaks {
     pos: Vec<u32>,
     pending: Vec<u32>,
     counts: Vec<usize>,
+    renumber: Vec<Option<u32>>,
 }
 
 /// Below this many points the O(n²) scans are as fast as the grids.
@@ -134,10 +149,7 @@ impl DensityPeaks {
     /// Clusters `points` (finite, in scan order) by the definition in the module doc.
     pub fn run(&mut self, points: &[Point2], cfg: &ClusterConfig) -> &DpcResult {
         let n = points.len();
-        let (x0, y0, x1, y1) = bounds(points);
-        let extent = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
-        // Smallest cell: keeps cell coordinates far from i64 overflow for any input.
-        let min_cell = if extent > 0.0 { extent * 1e-9 } else { 1.0 };
+        let (extent, min_cell) = extent_and_min_cell(points);
         self.result.dc_m = self.cutoff(points, cfg.dc_quantile, extent, min_cell);
         let dc = self.result.dc_m;
 
@@ -185,8 +197,13 @@ impl DensityPeaks {
                 if tiers_built == self.tiers.len() {
                     self.tiers.push(CellGrid::default());
                 }
-                let grid = &mut self.tiers[tiers_built];
-                grid.build(points, tier_cell);
+                let grid = if tiers_built == 0 && dc > 0.0 && self.grid.cell() == tier_cell {
+                    // The ρ grid already has this cell size.
+                    &self.grid
+                } else {
+                    self.tiers[tiers_built].build(points, tier_cell);
+                    &self.tiers[tiers_built]
+                };
                 tiers_built += 1;
                 let last = tier_cell >= extent;
                 let pos = &self.pos;
@@ -237,8 +254,14 @@ impl DensityPeaks {
             }
         }
         self.pending = pending;
-        assign_labels(cfg, &mut self.result, &mut self.counts);
+        assign_labels(cfg, &mut self.result, &mut self.counts, &mut self.renumber);
         &self.result
+    }
+
+    /// d_c alone (the exact quantile search of the module doc), for benchmarks and tools.
+    pub fn cutoff_distance(&mut self, points: &[Point2], quantile: Real) -> Real {
+        let (extent, min_cell) = extent_and_min_cell(points);
+        self.cutoff(points, quantile, extent, min_cell)
     }
 
     /// Exact d_c without the all-pairs list (see the module doc).
@@ -289,7 +312,9 @@ impl DensityPeaks {
                 r = next;
             }
             let r = chosen.or(hi).unwrap_or(extent.max(min_cell));
-            self.grid.build(points, r.max(min_cell));
+            if self.grid.cell() != r.max(min_cell) {
+                self.grid.build(points, r.max(min_cell));
+            }
             for (i, p) in points.iter().enumerate() {
                 let pairs = &mut self.pairs;
                 self.grid.for_each_near(p, |j| {
