@@ -8,7 +8,7 @@
 use crate::Config;
 use crate::math::Point2;
 use crate::vision::camera::{CameraModel, UndistortMap};
-use crate::vision::erosion::erode_diamond;
+use crate::vision::erosion::{ErosionScratch, erode_diamond};
 use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
 use crate::vision::hue::hue_plane;
@@ -161,7 +161,7 @@ pub struct VisionPipeline {
     mean: Vec<u8>,
     binary: Vec<u8>,
     eroded: Vec<u8>,
-    dist: Vec<u16>,
+    erosion: ErosionScratch,
     mean_scratch: MeanScratch,
     runs: Vec<TrackRun>,
     ground: Vec<Point2>,
@@ -183,7 +183,7 @@ impl VisionPipeline {
             mean: Vec::new(),
             binary: Vec::new(),
             eroded: Vec::new(),
-            dist: Vec::new(),
+            erosion: ErosionScratch::default(),
             mean_scratch: MeanScratch::default(),
             runs: Vec::new(),
             ground: Vec::new(),
@@ -323,7 +323,7 @@ impl VisionPipeline {
             h,
             sp.radius,
             &mut self.eroded,
-            &mut self.dist,
+            &mut self.erosion,
         );
         let track_pixels = self.eroded.iter().map(|&v| u64::from(v)).sum::<u64>();
 
@@ -661,7 +661,6 @@ mod tests {
                 p.mean.as_ptr(),
                 p.binary.as_ptr(),
                 p.eroded.as_ptr(),
-                p.dist.as_ptr(),
                 p.outcome.lines.as_ptr(),
                 p.runs.as_ptr(),
                 p.ground.as_ptr(),

@@ -10,7 +10,14 @@
 pub struct MeanScratch {
     col: Vec<u32>,
     padded: Vec<u32>,
+    /// `lut[s] = round(s / area)` for window sums `s`, rebuilt when the window changes.
+    lut: Vec<u8>,
+    lut_area: u64,
 }
+
+/// Largest window whose division table is built (255·63² + 1 entries = 1 MB); larger windows
+/// divide by multiply-shift instead.
+const LUT_MAX_WIN: usize = 63;
 
 /// `floor(x / d)` by multiply-shift, exact for `x < 512·d` and `d <= 2·255²` (the range the
 /// mean filter uses; see tests). `magic = ceil(2^48 / d)`.
@@ -41,6 +48,14 @@ pub fn mean_filter(
     let area = (win * win) as u64;
     let magic = (1u64 << 48).div_ceil(2 * area);
     let half = area as u32;
+    let use_lut = win <= LUT_MAX_WIN;
+    if use_lut && scratch.lut_area != area {
+        scratch.lut.clear();
+        scratch
+            .lut
+            .extend((0..=255 * area).map(|s| div_magic((2 * s + area) as u32, magic) as u8));
+        scratch.lut_area = area;
+    }
     let col = &mut scratch.col;
     col.clear();
     col.resize(w, 0);
@@ -69,10 +84,19 @@ pub fn mean_filter(
         padded[r + w..].fill(col[w - 1]);
         let out = &mut dst[y * w..(y + 1) * w];
         let mut acc: u32 = padded[..win].iter().sum();
-        out[0] = div_magic(2 * acc + half, magic) as u8;
-        for x in 1..w {
-            acc = acc + padded[x + win - 1] - padded[x - 1];
-            out[x] = div_magic(2 * acc + half, magic) as u8;
+        if use_lut {
+            let lut = &scratch.lut[..];
+            out[0] = lut[acc as usize];
+            for (x, o) in out.iter_mut().enumerate().skip(1) {
+                acc = acc + padded[x + win - 1] - padded[x - 1];
+                *o = lut[acc as usize];
+            }
+        } else {
+            out[0] = div_magic(2 * acc + half, magic) as u8;
+            for (x, o) in out.iter_mut().enumerate().skip(1) {
+                acc = acc + padded[x + win - 1] - padded[x - 1];
+                *o = div_magic(2 * acc + half, magic) as u8;
+            }
         }
     }
 }
@@ -139,7 +163,14 @@ mod tests {
     fn matches_naive_on_odd_sizes() {
         let mut scratch = MeanScratch::default();
         let mut dst = Vec::new();
-        for &(w, h, win) in &[(7, 5, 3), (13, 1, 5), (1, 9, 7), (17, 11, 9), (5, 4, 11)] {
+        for &(w, h, win) in &[
+            (7, 5, 3),
+            (13, 1, 5),
+            (1, 9, 7),
+            (17, 11, 9),
+            (5, 4, 11),
+            (9, 70, 65),
+        ] {
             let src: Vec<u8> = (0..w * h).map(|i| ((i * 37 + i / 3) % 256) as u8).collect();
             mean_filter(&src, w, h, win, &mut dst, &mut scratch);
             assert_eq!(dst, naive(&src, w, h, win), "{w}x{h} win {win}");
