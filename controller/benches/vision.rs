@@ -104,6 +104,7 @@ fn main() {
             erode_diamond(black_box(&bin), w, h, radius, &mut ero, &mut dist)
         });
         let mut pipeline = VisionPipeline::new(&cfg);
+
         let t_all = median_ms(iters, || {
             black_box(pipeline.process(black_box(&frame)).unwrap());
         });

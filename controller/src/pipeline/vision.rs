@@ -11,8 +11,8 @@ use crate::vision::camera::{CameraModel, UndistortMap};
 use crate::vision::erosion::{ErosionScratch, erode_diamond};
 use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
-use crate::vision::hue::hue_plane;
-use crate::vision::mean_filter::{MeanScratch, mean_filter};
+use crate::vision::hue::hue_row;
+use crate::vision::mean_filter::{MeanScratch, mean_filter_streaming};
 use crate::vision::otsu::{binarize, bottom_centre_is_above, histogram, otsu_threshold};
 use crate::vision::scan_lines::{ScanLine, scan_lines};
 use crate::vision::track_geometry::{TrackRun, centre_points, fit_track, track_runs};
@@ -282,28 +282,31 @@ impl VisionPipeline {
         let (w, h) = (frame.width as usize, frame.height as usize);
 
         // Stage 0 (optional): undistort the whole frame.
-        if let Some(map) = &sp.map {
+        let src = if let Some(map) = &sp.map {
             let bpp = frame.format.bytes_per_pixel();
             self.undistorted.resize(w * h * bpp, 0);
             map.remap(frame.data, frame.stride_bytes, bpp, &mut self.undistorted);
-            let packed = FrameView {
+            FrameView {
                 stride_bytes: w * bpp,
                 data: &self.undistorted,
                 ..*frame
-            };
-            hue_plane(&packed, &mut self.hue)?;
+            }
         } else {
-            hue_plane(frame, &mut self.hue)?;
-        }
-        // Stages 2–5: Eq. 23, 24, binarisation, Eq. 25.
-        mean_filter(
-            &self.hue,
+            *frame
+        };
+        src.validate()?;
+        // Stages 1–2: H (hue_row) streamed row by row into the mean filter (Eq. 23), so each hue
+        // row is filtered while still in cache; the hue plane is kept whole for dumps.
+        mean_filter_streaming(
+            &mut self.hue,
             w,
             h,
             sp.window as usize,
             &mut self.mean,
             &mut self.mean_scratch,
+            |y, row| hue_row(&src, y, row),
         );
+        // Stages 3–5: Otsu (Eq. 24), binarisation, erosion (Eq. 25).
         let mut hist = [0u32; 256];
         histogram(&self.mean, &mut hist);
         let otsu = otsu_threshold(&hist, self.cfg.otsu_tie);

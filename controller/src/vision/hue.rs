@@ -57,7 +57,8 @@ pub fn hue_code_of_rgb(r: u8, g: u8, b: u8) -> u8 {
     };
     let n = if n < 0 { n + 6 * d } else { n };
     let x = (510 * n + 6 * d) as u64;
-    ((x * MAGIC[d as usize]) >> 32) as u8
+    // `d` is in 0..=255; the mask only tells the compiler so (no bounds check).
+    ((x * MAGIC[(d & 0xff) as usize]) >> 32) as u8
 }
 
 /// Offsets of R, G, B within a pixel of `format` (`None` for gray).
@@ -74,26 +75,37 @@ fn rgb_offsets(format: PixelFormat) -> Option<(usize, usize, usize)> {
 /// checked first, so no read goes outside `frame.data`.
 pub fn hue_plane(frame: &FrameView, out: &mut Vec<u8>) -> Result<(), FrameError> {
     frame.validate()?;
-    let (w, h) = (frame.width as usize, frame.height as usize);
-    out.resize(w * h, 0);
-    let Some((ro, go, bo)) = rgb_offsets(frame.format) else {
-        out.fill(0);
-        return Ok(());
-    };
-    let bpp = frame.format.bytes_per_pixel();
+    let w = frame.width as usize;
+    out.resize(w * frame.height as usize, 0);
     for (y, dst) in out.chunks_exact_mut(w).enumerate() {
-        let row = &frame.data[y * frame.stride_bytes..y * frame.stride_bytes + w * bpp];
-        if bpp == 3 {
-            for (px, o) in row.chunks_exact(3).zip(dst.iter_mut()) {
-                *o = hue_code_of_rgb(px[ro], px[go], px[bo]);
-            }
-        } else {
-            for (px, o) in row.chunks_exact(4).zip(dst.iter_mut()) {
-                *o = hue_code_of_rgb(px[ro], px[go], px[bo]);
-            }
-        }
+        hue_row(frame, y, dst);
     }
     Ok(())
+}
+
+/// Hue codes of row `y` of a frame that passed [`FrameView::validate`], into `dst`
+/// (`width` bytes). A row outside the frame or a short `dst` leaves `dst` (or its tail) untouched
+/// rather than reading out of bounds.
+pub fn hue_row(frame: &FrameView, y: usize, dst: &mut [u8]) {
+    let w = frame.width as usize;
+    let bpp = frame.format.bytes_per_pixel();
+    let start = y.saturating_mul(frame.stride_bytes);
+    let Some(row) = frame.data.get(start..start.saturating_add(w * bpp)) else {
+        return;
+    };
+    let Some((ro, go, bo)) = rgb_offsets(frame.format) else {
+        dst.iter_mut().take(w).for_each(|o| *o = 0);
+        return;
+    };
+    if bpp == 3 {
+        for (px, o) in row.chunks_exact(3).zip(dst.iter_mut()) {
+            *o = hue_code_of_rgb(px[ro], px[go], px[bo]);
+        }
+    } else {
+        for (px, o) in row.chunks_exact(4).zip(dst.iter_mut()) {
+            *o = hue_code_of_rgb(px[ro], px[go], px[bo]);
+        }
+    }
 }
 
 #[cfg(test)]

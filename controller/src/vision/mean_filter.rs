@@ -13,6 +13,7 @@ pub struct MeanScratch {
     /// `lut[s] = round(s / area)` for window sums `s`, rebuilt when the window changes.
     lut: Vec<u8>,
     lut_area: u64,
+    sums: Vec<u32>,
 }
 
 /// Largest window whose division table is built (255·63² + 1 entries = 1 MB); larger windows
@@ -26,6 +27,43 @@ fn div_magic(x: u32, magic: u64) -> u32 {
     ((u64::from(x) * magic) >> 48) as u32
 }
 
+/// Rows of the image being filtered, handed out on demand.
+trait RowSource {
+    fn row(&mut self, y: usize) -> &[u8];
+}
+
+struct Full<'a> {
+    src: &'a [u8],
+    w: usize,
+}
+
+impl RowSource for Full<'_> {
+    fn row(&mut self, y: usize) -> &[u8] {
+        &self.src[y * self.w..(y + 1) * self.w]
+    }
+}
+
+/// Produces rows of `buf` with `fill` the first time they are asked for (rows are asked for in
+/// increasing order of their last index), so a producing stage runs just ahead of the filter and
+/// its rows are read back while still in cache.
+struct Streaming<'a, F: FnMut(usize, &mut [u8])> {
+    buf: &'a mut [u8],
+    w: usize,
+    produced: usize,
+    fill: F,
+}
+
+impl<F: FnMut(usize, &mut [u8])> RowSource for Streaming<'_, F> {
+    fn row(&mut self, y: usize) -> &[u8] {
+        while self.produced <= y {
+            let p = self.produced;
+            (self.fill)(p, &mut self.buf[p * self.w..(p + 1) * self.w]);
+            self.produced += 1;
+        }
+        &self.buf[y * self.w..(y + 1) * self.w]
+    }
+}
+
 /// Eq. (23): the mean of `src` (packed `w`×`h`) over a `win`×`win` window (odd), border
 /// replicate, into `dst` (resized to `w·h`). `win = 1` copies. Nothing is read outside `src`;
 /// a `src` shorter than `w·h` leaves `dst` empty.
@@ -37,11 +75,51 @@ pub fn mean_filter(
     dst: &mut Vec<u8>,
     scratch: &mut MeanScratch,
 ) {
-    let n = w * h;
-    if src.len() < n || w == 0 || h == 0 {
+    if src.len() < w * h || w == 0 || h == 0 {
         dst.clear();
         return;
     }
+    mean_core(&mut Full { src, w }, w, h, win, dst, scratch);
+}
+
+/// [`mean_filter`] of the image that `fill(y, row)` writes row by row into `src` (resized to
+/// `w·h`): each row is produced just before the filter first needs it. The result equals filling
+/// all of `src` first and then calling [`mean_filter`]; the gain is that the rows are still in
+/// cache when the filter reads them.
+pub fn mean_filter_streaming(
+    src: &mut Vec<u8>,
+    w: usize,
+    h: usize,
+    win: usize,
+    dst: &mut Vec<u8>,
+    scratch: &mut MeanScratch,
+    fill: impl FnMut(usize, &mut [u8]),
+) {
+    src.resize(w * h, 0);
+    if w == 0 || h == 0 {
+        dst.clear();
+        return;
+    }
+    let mut source = Streaming {
+        buf: &mut src[..],
+        w,
+        produced: 0,
+        fill,
+    };
+    mean_core(&mut source, w, h, win, dst, scratch);
+    // Rows the window never reached (only when h == 1 and so on) are produced too.
+    source.row(h - 1);
+}
+
+fn mean_core<S: RowSource>(
+    src: &mut S,
+    w: usize,
+    h: usize,
+    win: usize,
+    dst: &mut Vec<u8>,
+    scratch: &mut MeanScratch,
+) {
+    let n = w * h;
     dst.resize(n, 0);
     let win = win.max(1) | 1;
     let r = win / 2;
@@ -59,12 +137,9 @@ pub fn mean_filter(
     let col = &mut scratch.col;
     col.clear();
     col.resize(w, 0);
-    let row = |y: isize| -> &[u8] {
-        let y = y.clamp(0, h as isize - 1) as usize;
-        &src[y * w..(y + 1) * w]
-    };
+    let clamp = |y: isize| y.clamp(0, h as isize - 1) as usize;
     for dy in -(r as isize)..=(r as isize) {
-        for (c, &p) in col.iter_mut().zip(row(dy)) {
+        for (c, &p) in col.iter_mut().zip(src.row(clamp(dy))) {
             *c += u32::from(p);
         }
     }
@@ -73,25 +148,44 @@ pub fn mean_filter(
     padded.resize(w + 2 * r, 0);
     for y in 0..h {
         if y > 0 {
-            let add = row(y as isize + r as isize);
-            let sub = row(y as isize - r as isize - 1);
-            for ((c, &a), &s) in col.iter_mut().zip(add).zip(sub) {
-                *c = *c + u32::from(a) - u32::from(s);
+            for (c, &a) in col.iter_mut().zip(src.row(clamp(y as isize + r as isize))) {
+                *c += u32::from(a);
+            }
+            for (c, &s) in col
+                .iter_mut()
+                .zip(src.row(clamp(y as isize - r as isize - 1)))
+            {
+                *c -= u32::from(s);
             }
         }
         padded[..r].fill(col[0]);
         padded[r..r + w].copy_from_slice(col);
         padded[r + w..].fill(col[w - 1]);
         let out = &mut dst[y * w..(y + 1) * w];
-        let mut acc: u32 = padded[..win].iter().sum();
-        if use_lut {
+        if use_lut && win <= 5 {
+            // Small windows: direct sums, no serial running sum (the compiler vectorises them).
             let lut = &scratch.lut[..];
+            let sums = &mut scratch.sums;
+            sums.clear();
+            sums.extend_from_slice(&padded[..w]);
+            for k in 1..win {
+                for (s, &p) in sums.iter_mut().zip(&padded[k..k + w]) {
+                    *s += p;
+                }
+            }
+            for (o, &s) in out.iter_mut().zip(sums.iter()) {
+                *o = lut[s as usize];
+            }
+        } else if use_lut {
+            let lut = &scratch.lut[..];
+            let mut acc: u32 = padded[..win].iter().sum();
             out[0] = lut[acc as usize];
             for (x, o) in out.iter_mut().enumerate().skip(1) {
                 acc = acc + padded[x + win - 1] - padded[x - 1];
                 *o = lut[acc as usize];
             }
         } else {
+            let mut acc: u32 = padded[..win].iter().sum();
             out[0] = div_magic(2 * acc + half, magic) as u8;
             for (x, o) in out.iter_mut().enumerate().skip(1) {
                 acc = acc + padded[x + win - 1] - padded[x - 1];
@@ -174,6 +268,15 @@ mod tests {
             let src: Vec<u8> = (0..w * h).map(|i| ((i * 37 + i / 3) % 256) as u8).collect();
             mean_filter(&src, w, h, win, &mut dst, &mut scratch);
             assert_eq!(dst, naive(&src, w, h, win), "{w}x{h} win {win}");
+            let (mut filled, mut dst2) = (Vec::new(), Vec::new());
+            mean_filter_streaming(&mut filled, w, h, win, &mut dst2, &mut scratch, |y, row| {
+                row.copy_from_slice(&src[y * w..(y + 1) * w])
+            });
+            assert_eq!(
+                (&filled, &dst2),
+                (&src, &dst),
+                "streaming {w}x{h} win {win}"
+            );
         }
         mean_filter(&[1, 2, 3], 2, 2, 3, &mut dst, &mut scratch);
         assert!(dst.is_empty());
