@@ -1,3 +1,5 @@
-//! The two halves of the controller's perception, each a reusable pipeline that owns its buffers.
+//! The controller's sensor pipelines: each turns one sensor message into the facts the step
+//! function decides on.
 
+pub mod lidar;
 pub mod vision;
