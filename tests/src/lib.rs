@@ -27,3 +27,5 @@ pub fn workspace_root() -> PathBuf {
         .expect("workspace root")
         .to_path_buf()
 }
+
+pub mod rplidar_emulator;
