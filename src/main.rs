@@ -20,6 +20,8 @@ struct Args {
 enum Command {
     /// Print or check the controller configuration.
     Config(cli::config::ConfigArgs),
+    /// Talk to an RPLIDAR S2 on a serial port: device info, scans.
+    Rplidar(cli::rplidar::RplidarArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,5 +38,6 @@ fn main() -> std::process::ExitCode {
 fn run(args: Args) -> Result<std::process::ExitCode> {
     match args.command {
         Command::Config(a) => cli::config::run(a),
+        Command::Rplidar(a) => cli::rplidar::run(a),
     }
 }

@@ -13,7 +13,7 @@
 //! that layout against byte vectors written out from the protocol tables.
 
 use agrinav_bridge::rplidar::encode;
-use nix::fcntl::{FcntlArg, OFlag, fcntl};
+use nix::fcntl::{FcntlArg, FdFlag, OFlag, fcntl};
 use nix::sys::termios;
 use std::fs::File;
 use std::io::{ErrorKind, Read, Write};
@@ -35,12 +35,19 @@ pub fn scene_mm(raw_deg: f64) -> u16 {
     let t = a.to_radians();
     let wall = 4.0 / t.cos().abs().max(t.sin().abs());
     // Ray–circle intersection with the post (centre at 1.5 m along raw 45°).
-    let (px, py) = (1.5 * 45f64.to_radians().cos(), 1.5 * 45f64.to_radians().sin());
+    let (px, py) = (
+        1.5 * 45f64.to_radians().cos(),
+        1.5 * 45f64.to_radians().sin(),
+    );
     let (dx, dy) = (t.cos(), t.sin());
     let b = dx * px + dy * py;
     let c = px * px + py * py - 0.2 * 0.2;
     let disc = b * b - c;
-    let d = if disc >= 0.0 && b - disc.sqrt() > 0.0 { (b - disc.sqrt()).min(wall) } else { wall };
+    let d = if disc >= 0.0 && b - disc.sqrt() > 0.0 {
+        (b - disc.sqrt()).min(wall)
+    } else {
+        wall
+    };
     (d * 1000.0).round() as u16
 }
 
@@ -78,9 +85,24 @@ pub struct EmuMode {
 /// typical mode), plus an ultra-dense mode (0x86) to exercise that format.
 pub fn s2_modes() -> Vec<EmuMode> {
     vec![
-        EmuMode { name: "Standard", us_q8: 16000, max_dist_q8: 30 << 8, answer: 0x81 },
-        EmuMode { name: "DenseBoost", us_q8: 8000, max_dist_q8: 30 << 8, answer: 0x85 },
-        EmuMode { name: "UltraDense", us_q8: 8000, max_dist_q8: 30 << 8, answer: 0x86 },
+        EmuMode {
+            name: "Standard",
+            us_q8: 16000,
+            max_dist_q8: 30 << 8,
+            answer: 0x81,
+        },
+        EmuMode {
+            name: "DenseBoost",
+            us_q8: 8000,
+            max_dist_q8: 30 << 8,
+            answer: 0x85,
+        },
+        EmuMode {
+            name: "UltraDense",
+            us_q8: 8000,
+            max_dist_q8: 30 << 8,
+            answer: 0x86,
+        },
     ]
 }
 
@@ -103,7 +125,14 @@ pub struct EmulatorConfig {
 
 impl Default for EmulatorConfig {
     fn default() -> Self {
-        EmulatorConfig { modes: s2_modes(), typical: 1, rotation_hz: 10.0, faults: Vec::new(), max_units: 20_000, mute: false }
+        EmulatorConfig {
+            modes: s2_modes(),
+            typical: 1,
+            rotation_hz: 10.0,
+            faults: Vec::new(),
+            max_units: 20_000,
+            mute: false,
+        }
     }
 }
 
@@ -135,15 +164,40 @@ impl Emulator {
         let mut t = termios::tcgetattr(&pty.slave).expect("tcgetattr");
         termios::cfmakeraw(&mut t);
         termios::tcsetattr(&pty.slave, termios::SetArg::TCSANOW, &t).expect("tcsetattr");
-        let path = nix::unistd::ttyname(&pty.slave).expect("ttyname").to_string_lossy().into_owned();
-        let flags = OFlag::from_bits_truncate(fcntl(&pty.master, FcntlArg::F_GETFL).expect("F_GETFL"));
+        let path = nix::unistd::ttyname(&pty.slave)
+            .expect("ttyname")
+            .to_string_lossy()
+            .into_owned();
+        // openpty does not set close-on-exec: without it, a child process (the CLI under test,
+        // or one spawned by a concurrent test) inherits the master and an "unplug" never
+        // hangs up the slave.
+        for fd in [&pty.master, &pty.slave] {
+            fcntl(fd, FcntlArg::F_SETFD(FdFlag::FD_CLOEXEC)).expect("F_SETFD");
+        }
+        let flags =
+            OFlag::from_bits_truncate(fcntl(&pty.master, FcntlArg::F_GETFL).expect("F_GETFL"));
         fcntl(&pty.master, FcntlArg::F_SETFL(flags | OFlag::O_NONBLOCK)).expect("F_SETFL");
         let master = File::from(pty.master);
         let log = Arc::new(Mutex::new(Vec::new()));
         let stop = Arc::new(AtomicBool::new(false));
         let (l, s) = (log.clone(), stop.clone());
-        let thread = std::thread::spawn(move || Device { cfg, master: Some(master), log: l, stop: s, rx: Vec::new() }.run());
-        Emulator { path, log, stop, thread: Some(thread), _slave: pty.slave }
+        let thread = std::thread::spawn(move || {
+            Device {
+                cfg,
+                master: Some(master),
+                log: l,
+                stop: s,
+                rx: Vec::new(),
+            }
+            .run()
+        });
+        Emulator {
+            path,
+            log,
+            stop,
+            thread: Some(thread),
+            _slave: pty.slave,
+        }
     }
 
     /// Requests received so far.
@@ -191,7 +245,9 @@ impl Device {
 
     /// Reads whatever the host sent and answers complete requests; returns whether to stream.
     fn serve_requests(&mut self) -> Next {
-        let Some(m) = self.master.as_mut() else { return Next::Idle };
+        let Some(m) = self.master.as_mut() else {
+            return Next::Idle;
+        };
         let mut buf = [0u8; 256];
         match m.read(&mut buf) {
             Ok(n) if n > 0 => self.rx.extend_from_slice(&buf[..n]),
@@ -223,7 +279,11 @@ impl Device {
         let cmd = self.rx[1];
         if cmd & 0x80 == 0 {
             self.rx.drain(..2);
-            return Some(Request { cmd, payload: Vec::new(), checksum_ok: true });
+            return Some(Request {
+                cmd,
+                payload: Vec::new(),
+                checksum_ok: true,
+            });
         }
         if self.rx.len() < 3 {
             return None;
@@ -236,12 +296,24 @@ impl Device {
         let chk = self.rx[..3 + size].iter().fold(0u8, |a, b| a ^ b);
         let checksum_ok = chk == self.rx[3 + size];
         self.rx.drain(..4 + size);
-        Some(Request { cmd, payload, checksum_ok })
+        Some(Request {
+            cmd,
+            payload,
+            checksum_ok,
+        })
     }
 
     fn reply(&mut self, answer: u8, payload: &[u8]) {
         let len = payload.len() as u32;
-        let mut out = vec![0xA5, 0x5A, len as u8, (len >> 8) as u8, (len >> 16) as u8, (len >> 24) as u8 & 0x3F, answer];
+        let mut out = vec![
+            0xA5,
+            0x5A,
+            len as u8,
+            (len >> 8) as u8,
+            (len >> 16) as u8,
+            (len >> 24) as u8 & 0x3F,
+            answer,
+        ];
         out.extend_from_slice(payload);
         self.write_all(&out);
     }
@@ -258,7 +330,10 @@ impl Device {
             0x59 => self.reply(0x15, &[62, 0, 31, 0]),
             0x84 => {
                 let key = u32::from_le_bytes(req.payload.get(..4)?.try_into().ok()?);
-                let mode = req.payload.get(4..6).map(|b| u16::from_le_bytes([b[0], b[1]]) as usize);
+                let mode = req
+                    .payload
+                    .get(4..6)
+                    .map(|b| u16::from_le_bytes([b[0], b[1]]) as usize);
                 let m = mode.and_then(|i| self.cfg.modes.get(i).cloned());
                 let data: Vec<u8> = match (key, m) {
                     (0x70, _) => (self.cfg.modes.len() as u16).to_le_bytes().to_vec(),
@@ -283,10 +358,14 @@ impl Device {
 
     fn write_all(&mut self, mut bytes: &[u8]) {
         while !bytes.is_empty() && !self.stop.load(Ordering::SeqCst) {
-            let Some(m) = self.master.as_mut() else { return };
+            let Some(m) = self.master.as_mut() else {
+                return;
+            };
             match m.write(bytes) {
                 Ok(n) => bytes = &bytes[n..],
-                Err(e) if e.kind() == ErrorKind::WouldBlock => std::thread::sleep(Duration::from_micros(200)),
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                    std::thread::sleep(Duration::from_micros(200))
+                }
                 Err(_) => return,
             }
         }
@@ -294,7 +373,9 @@ impl Device {
 
     /// Streams a scan until a request stops it, a fault ends it or `max_units` is reached.
     fn stream(&mut self, mode_id: u16) -> Next {
-        let Some(mode) = self.cfg.modes.get(mode_id as usize).cloned() else { return Next::Idle };
+        let Some(mode) = self.cfg.modes.get(mode_id as usize).cloned() else {
+            return Next::Idle;
+        };
         let (unit_len, per_unit) = match mode.answer {
             0x81 => (5u32, 1usize),
             0x85 => (84, 40),
@@ -312,7 +393,11 @@ impl Device {
             if k % 8 == 0 {
                 let before = self.log.lock().map(|l| l.len()).unwrap_or(0);
                 let next = self.serve_requests();
-                let stopped = self.log.lock().map(|l| l[before..].iter().any(|r| r.cmd != 0xA8)).unwrap_or(false);
+                let stopped = self
+                    .log
+                    .lock()
+                    .map(|l| l[before..].iter().any(|r| r.cmd != 0xA8))
+                    .unwrap_or(false);
                 if stopped {
                     return next;
                 }
@@ -350,14 +435,21 @@ impl Device {
                     let a = sample_deg(0).rem_euclid(360.0);
                     let prev = (sample_deg(0) - deg_per_sample).rem_euclid(360.0);
                     let q = if scene_mm(a) == 0 { 0 } else { 47 };
-                    encode::standard_node(a < prev, q, (a * 64.0) as u32, scene_mm(a).saturating_mul(4), &mut d);
+                    encode::standard_node(
+                        a < prev,
+                        q,
+                        (a * 64.0) as u32,
+                        scene_mm(a).saturating_mul(4),
+                        &mut d,
+                    );
                 }
                 0x85 => {
                     let dist: [u16; 40] = std::array::from_fn(|j| scene_mm(sample_deg(j)));
                     encode::dense_capsule(q6, restart, &dist, &mut d);
                 }
                 _ => {
-                    let s: [(u32, u8); 64] = std::array::from_fn(|j| (u32::from(scene_mm(sample_deg(j))), 40));
+                    let s: [(u32, u8); 64] =
+                        std::array::from_fn(|j| (u32::from(scene_mm(sample_deg(j))), 40));
                     encode::ultra_dense_capsule(k as u32, q6, restart, &s, &mut d);
                 }
             }

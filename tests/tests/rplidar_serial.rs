@@ -7,7 +7,9 @@
 //! here), which is the honest limit of this test: it checks framing, timing-free protocol and
 //! error handling, not the UART's electrical rate.
 
-use agrinav_bridge::rplidar::{DriverOptions, ModeChoice, Rplidar, RplidarError, S2_BAUD, ScanStream};
+use agrinav_bridge::rplidar::{
+    DriverOptions, ModeChoice, Rplidar, RplidarError, S2_BAUD, ScanStream,
+};
 use agrinav_controller::lidar::Scan;
 use agrinav_tests::rplidar_emulator::{Emulator, EmulatorConfig, Fault, scene_mm};
 use std::f64::consts::PI;
@@ -35,7 +37,8 @@ fn bounded<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
     std::thread::spawn(move || {
         let _ = tx.send(f());
     });
-    rx.recv_timeout(Duration::from_secs(60)).expect("the driver hung")
+    rx.recv_timeout(Duration::from_secs(60))
+        .expect("the driver hung")
 }
 
 /// Every finite beam must lie on the scene: its ROS angle θ maps back to the raw angle π − θ,
@@ -60,7 +63,10 @@ fn check_geometry(s: &Scan, win_deg: f64, tol_mm: f64) -> usize {
             }
         }
         let mm = f64::from(r) * 1000.0;
-        assert!(mm >= lo - tol_mm && mm <= hi + tol_mm, "beam {i} (raw {raw:.2}°): {mm} mm not in [{lo}, {hi}]");
+        assert!(
+            mm >= lo - tol_mm && mm <= hi + tol_mm,
+            "beam {i} (raw {raw:.2}°): {mm} mm not in [{lo}, {hi}]"
+        );
     }
     finite
 }
@@ -100,9 +106,15 @@ fn info_reports_the_device_and_its_modes() {
     assert_eq!(rep.modes[1].answer, 0x85);
     let reqs = emu.requests();
     assert_eq!(reqs[0].cmd, 0x25, "STOP first");
-    assert!(reqs.iter().all(|r| r.checksum_ok), "every request checksum (XOR incl. 0xA5) verified by the device");
+    assert!(
+        reqs.iter().all(|r| r.checksum_ok),
+        "every request checksum (XOR incl. 0xA5) verified by the device"
+    );
     // conf 0x71 for mode 1: payload 71 00 00 00 01 00.
-    assert!(reqs.iter().any(|r| r.cmd == 0x84 && r.payload == [0x71, 0, 0, 0, 1, 0]));
+    assert!(
+        reqs.iter()
+            .any(|r| r.cmd == 0x84 && r.payload == [0x71, 0, 0, 0, 1, 0])
+    );
 }
 
 #[test]
@@ -110,7 +122,10 @@ fn dense_boost_scans_match_the_scene() {
     let emu = Emulator::spawn(EmulatorConfig::default());
     let path = emu.path.clone();
     let (scans, stats) = bounded(move || {
-        let mut st = match Rplidar::open(&path, S2_BAUD, DriverOptions::default()).unwrap().start_scan(&ModeChoice::Typical) {
+        let mut st = match Rplidar::open(&path, S2_BAUD, DriverOptions::default())
+            .unwrap()
+            .start_scan(&ModeChoice::Typical)
+        {
             Ok(s) => s,
             Err((_, e)) => panic!("{e}"),
         };
@@ -144,14 +159,25 @@ fn dense_boost_scans_match_the_scene() {
     assert_eq!(scans[2].intensities, scans[3].intensities);
     assert_eq!(stats.checksum_errors, 0);
     let reqs = emu.requests();
-    assert!(reqs.iter().any(|r| r.cmd == 0xA8 && r.payload == 600u16.to_le_bytes()), "motor at 600 rpm");
-    assert!(reqs.iter().any(|r| r.cmd == 0x82 && r.payload == [1, 0, 0, 0, 0]), "EXPRESS_SCAN in mode 1");
+    assert!(
+        reqs.iter()
+            .any(|r| r.cmd == 0xA8 && r.payload == 600u16.to_le_bytes()),
+        "motor at 600 rpm"
+    );
+    assert!(
+        reqs.iter()
+            .any(|r| r.cmd == 0x82 && r.payload == [1, 0, 0, 0, 0]),
+        "EXPRESS_SCAN in mode 1"
+    );
     assert_eq!(reqs.last().unwrap().cmd, 0x25, "STOP at the end");
 }
 
 #[test]
 fn ultra_dense_and_standard_modes_match_the_scene() {
-    for (choice, beams, tol) in [(ModeChoice::Name("UltraDense".into()), 3560, 6.0), (ModeChoice::Id(0), 1960, 2.0)] {
+    for (choice, beams, tol) in [
+        (ModeChoice::Name("UltraDense".into()), 3560, 6.0),
+        (ModeChoice::Id(0), 1960, 2.0),
+    ] {
         let emu = Emulator::spawn(EmulatorConfig::default());
         let mut st = start(&emu, choice.clone(), DriverOptions::default());
         for _ in 0..2 {
@@ -179,7 +205,10 @@ fn corrupted_bytes_and_a_restart_do_not_bend_the_scan() {
         (260, Fault::Restart),
         (330, Fault::Garbage(vec![0xAA; 7])),
     ];
-    let emu = Emulator::spawn(EmulatorConfig { faults, ..EmulatorConfig::default() });
+    let emu = Emulator::spawn(EmulatorConfig {
+        faults,
+        ..EmulatorConfig::default()
+    });
     let mut st = start(&emu, ModeChoice::Typical, DriverOptions::default());
     for _ in 0..6 {
         let mut s = Scan::default();
@@ -197,10 +226,16 @@ fn corrupted_bytes_and_a_restart_do_not_bend_the_scan() {
 
 #[test]
 fn unplug_gives_a_typed_error_and_stops() {
-    let emu = Emulator::spawn(EmulatorConfig { faults: vec![(300, Fault::Unplug)], ..EmulatorConfig::default() });
+    let emu = Emulator::spawn(EmulatorConfig {
+        faults: vec![(300, Fault::Unplug)],
+        ..EmulatorConfig::default()
+    });
     let path = emu.path.clone();
     let (ok, err) = bounded(move || {
-        let mut st = match Rplidar::open(&path, S2_BAUD, DriverOptions::default()).unwrap().start_scan(&ModeChoice::Typical) {
+        let mut st = match Rplidar::open(&path, S2_BAUD, DriverOptions::default())
+            .unwrap()
+            .start_scan(&ModeChoice::Typical)
+        {
             Ok(s) => s,
             Err((_, e)) => panic!("{e}"),
         };
@@ -214,7 +249,10 @@ fn unplug_gives_a_typed_error_and_stops() {
         }
         (ok, None)
     });
-    assert_eq!(ok, 2, "300 capsules = 3.75 turns: two complete rotations before the unplug");
+    assert_eq!(
+        ok, 2,
+        "300 capsules = 3.75 turns: two complete rotations before the unplug"
+    );
     let e = err.expect("an error after the unplug");
     assert!(matches!(e, RplidarError::Unplugged(_)), "{e:?}");
     assert!(e.to_string().contains("unplugged"));
@@ -223,22 +261,50 @@ fn unplug_gives_a_typed_error_and_stops() {
 
 #[test]
 fn a_silent_device_gives_a_typed_error() {
-    let emu = Emulator::spawn(EmulatorConfig { faults: vec![(120, Fault::Silence)], ..EmulatorConfig::default() });
-    let opts = DriverOptions { silence_timeout: Duration::from_millis(300), ..DriverOptions::default() };
+    let emu = Emulator::spawn(EmulatorConfig {
+        faults: vec![(120, Fault::Silence)],
+        ..EmulatorConfig::default()
+    });
+    let opts = DriverOptions {
+        silence_timeout: Duration::from_millis(300),
+        ..DriverOptions::default()
+    };
     let mut st = start(&emu, ModeChoice::Typical, opts);
     let mut s = Scan::default();
-    st.next_scan(&mut s).expect("first rotation (capsules 0-80)");
+    st.next_scan(&mut s)
+        .expect("first rotation (capsules 0-80)");
     let e = st.next_scan(&mut s).expect_err("silence");
     assert!(matches!(e, RplidarError::Silent { ms: 300 }), "{e:?}");
 }
 
 #[test]
 fn a_mute_device_times_out_and_a_missing_port_fails_to_open() {
-    let emu = Emulator::spawn(EmulatorConfig { mute: true, ..EmulatorConfig::default() });
-    let opts = DriverOptions { answer_timeout: Duration::from_millis(200), ..DriverOptions::default() };
+    let emu = Emulator::spawn(EmulatorConfig {
+        mute: true,
+        ..EmulatorConfig::default()
+    });
+    let opts = DriverOptions {
+        answer_timeout: Duration::from_millis(200),
+        ..DriverOptions::default()
+    };
     let mut l = open(&emu, opts);
     let e = l.device_info().expect_err("no answer");
-    assert!(matches!(e, RplidarError::Timeout { what: "GET_INFO", ms: 200 }), "{e:?}");
-    let e = Rplidar::open("/dev/agrinav-no-such-port", S2_BAUD, DriverOptions::default()).err().expect("no port");
+    assert!(
+        matches!(
+            e,
+            RplidarError::Timeout {
+                what: "GET_INFO",
+                ms: 200
+            }
+        ),
+        "{e:?}"
+    );
+    let e = Rplidar::open(
+        "/dev/agrinav-no-such-port",
+        S2_BAUD,
+        DriverOptions::default(),
+    )
+    .err()
+    .expect("no port");
     assert!(matches!(e, RplidarError::Open { .. }), "{e:?}");
 }

@@ -114,7 +114,13 @@ pub struct EmitState {
 
 /// Emits the nodes of the cached capsule `prev`, whose samples span `diff_q8` (see [`diff_q8`])
 /// up to the next capsule's start. `emit` receives each node in order.
-pub fn interpolate(kind: CapsuleKind, prev: &[u8], diff_q8: i32, st: &mut EmitState, mut emit: impl FnMut(Node)) {
+pub fn interpolate(
+    kind: CapsuleKind,
+    prev: &[u8],
+    diff_q8: i32,
+    st: &mut EmitState,
+    mut emit: impl FnMut(Node),
+) {
     let n = kind.samples();
     let prev_q8 = i32::from(start_word(kind, prev) & 0x7FFF) << 2;
     let inc_q16 = (diff_q8 << 8) / n;
@@ -162,7 +168,11 @@ fn ultra_dense_sample(c: &[u8], k: usize, last_dist_q2: &mut u32) -> (u32, u8) {
     let lo_off = cabin + 2 * (k & 1);
     let lo = u32::from(u16::from_le_bytes([c[lo_off], c[lo_off + 1]]));
     let hi_byte = u32::from(c[cabin + 4]);
-    let hi = if k & 1 == 0 { hi_byte & 0x0F } else { hi_byte >> 4 };
+    let hi = if k & 1 == 0 {
+        hi_byte & 0x0F
+    } else {
+        hi_byte >> 4
+    };
     let v = lo | (hi << 16);
     let (quality, mut dist_q2) = match v & 0x3 {
         0 => (v >> 12, (v & 0xFFC) * 2),
@@ -214,7 +224,13 @@ mod tests {
         let diff = diff_q8(start_word(CapsuleKind::Dense, &c), (14 * 64 + 32) as u16);
         assert_eq!(diff, (4 << 8) + 128);
         let mut nodes = Vec::new();
-        interpolate(CapsuleKind::Dense, &c, diff, &mut EmitState::default(), |n| nodes.push(n));
+        interpolate(
+            CapsuleKind::Dense,
+            &c,
+            diff,
+            &mut EmitState::default(),
+            |n| nodes.push(n),
+        );
         assert_eq!(nodes.len(), 40);
         assert!((nodes[0].angle_deg() - 10.0).abs() < 0.01);
         assert!((nodes[39].angle_deg() - (10.0 + 39.0 * 0.1125)).abs() < 0.02);
@@ -231,7 +247,13 @@ mod tests {
         let diff = diff_q8(start_word(CapsuleKind::Dense, &c), 2 * 64);
         assert_eq!(diff, 4 << 8);
         let mut nodes = Vec::new();
-        interpolate(CapsuleKind::Dense, &c, diff, &mut EmitState::default(), |n| nodes.push(n));
+        interpolate(
+            CapsuleKind::Dense,
+            &c,
+            diff,
+            &mut EmitState::default(),
+            |n| nodes.push(n),
+        );
         let syncs: Vec<usize> = (0..40).filter(|&k| nodes[k].is_sync()).collect();
         assert_eq!(syncs.len(), 1);
         // The flagged sample is the one just before 0° (≥ 359.9°) or at 0°.

@@ -6,7 +6,10 @@
 //! and an unplugged device (or a closed pseudo-terminal) gives [`RplidarError::Unplugged`].
 
 use super::laserscan::{LaserScanBuilder, LaserScanParams, ScanBuildError};
-use super::protocol::{self, DescriptorScanner, DeviceInfo, Health, ProtocolError, SampleRate, ScanMode, ans, cmd, conf};
+use super::protocol::{
+    self, DescriptorScanner, DeviceInfo, Health, ProtocolError, SampleRate, ScanMode, ans, cmd,
+    conf,
+};
 use super::stream::{Format, Resync, Stats, StreamDecoder};
 use agrinav_controller::lidar::Scan;
 use std::io::{self, Read, Write};
@@ -146,10 +149,23 @@ impl Rplidar {
                 let p = serialport::new(path, 115_200)
                     .timeout(READ_SLICE)
                     .open()
-                    .map_err(|source| RplidarError::Open { port: path.to_string(), source })?;
-                (p, Some(format!("port refused {baud} baud ({e}); using its current rate")))
+                    .map_err(|source| RplidarError::Open {
+                        port: path.to_string(),
+                        source,
+                    })?;
+                (
+                    p,
+                    Some(format!(
+                        "port refused {baud} baud ({e}); using its current rate"
+                    )),
+                )
             }
-            Err(source) => return Err(RplidarError::Open { port: path.to_string(), source }),
+            Err(source) => {
+                return Err(RplidarError::Open {
+                    port: path.to_string(),
+                    source,
+                });
+            }
         };
         let mut l = Rplidar::from_port(port, opts);
         l.baud_note = note;
@@ -160,7 +176,14 @@ impl Rplidar {
     pub fn from_port(mut port: Box<dyn serialport::SerialPort>, opts: DriverOptions) -> Self {
         // Best effort: a port that keeps its own timeout still returns, just less promptly.
         let _ = port.set_timeout(READ_SLICE);
-        Rplidar { port, opts, rx: vec![0; 4096], pending: Vec::new(), req: Vec::new(), baud_note: None }
+        Rplidar {
+            port,
+            opts,
+            rx: vec![0; 4096],
+            pending: Vec::new(),
+            req: Vec::new(),
+            baud_note: None,
+        }
     }
 
     /// The options.
@@ -170,16 +193,30 @@ impl Rplidar {
 
     fn send(&mut self, command: u8, payload: &[u8]) -> Result<(), RplidarError> {
         protocol::encode_request(command, payload, &mut self.req)?;
-        self.port.write_all(&self.req).map_err(RplidarError::Unplugged)?;
+        self.port
+            .write_all(&self.req)
+            .map_err(RplidarError::Unplugged)?;
         self.port.flush().map_err(RplidarError::Unplugged)
     }
 
     /// One read slice: Ok(n) bytes (possibly 0 on timeout), Err on end of file or I/O error.
     fn read_some(&mut self) -> Result<usize, RplidarError> {
         match self.port.read(&mut self.rx) {
-            Ok(0) => Err(RplidarError::Unplugged(io::Error::new(io::ErrorKind::UnexpectedEof, "end of file on the port"))),
+            Ok(0) => Err(RplidarError::Unplugged(io::Error::new(
+                io::ErrorKind::UnexpectedEof,
+                "end of file on the port",
+            ))),
             Ok(n) => Ok(n),
-            Err(e) if matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted) => Ok(0),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut
+                        | io::ErrorKind::WouldBlock
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
             Err(e) => Err(RplidarError::Unplugged(e)),
         }
     }
@@ -187,7 +224,13 @@ impl Rplidar {
     /// Sends a request and returns its answer payload. Descriptors of another type (or
     /// impossible length) found on the way are skipped: they are stale scan bytes that happen to
     /// look like `A5 5A`.
-    fn request(&mut self, what: &'static str, command: u8, payload: &[u8], answer: u8) -> Result<Vec<u8>, RplidarError> {
+    fn request(
+        &mut self,
+        what: &'static str,
+        command: u8,
+        payload: &[u8],
+        answer: u8,
+    ) -> Result<Vec<u8>, RplidarError> {
         let _ = self.port.clear(serialport::ClearBuffer::Input);
         self.pending.clear();
         self.send(command, payload)?;
@@ -198,7 +241,9 @@ impl Rplidar {
         let mut body: Option<(usize, Vec<u8>)> = None;
         loop {
             if Instant::now() >= deadline {
-                return Err(mismatch.map(RplidarError::Protocol).unwrap_or(RplidarError::Timeout { what, ms }));
+                return Err(mismatch
+                    .map(RplidarError::Protocol)
+                    .unwrap_or(RplidarError::Timeout { what, ms }));
             }
             let n = self.read_some()?;
             let mut chunk = &self.rx[..n];
@@ -216,7 +261,10 @@ impl Rplidar {
                 chunk = &chunk[used..];
                 if let Some(d) = d {
                     if d.answer != answer {
-                        mismatch = Some(ProtocolError::UnexpectedAnswerType { expected: answer, got: d.answer });
+                        mismatch = Some(ProtocolError::UnexpectedAnswerType {
+                            expected: answer,
+                            got: d.answer,
+                        });
                     } else if d.len > protocol::MAX_RESPONSE_LEN {
                         mismatch = Some(ProtocolError::ResponseTooLong { len: d.len });
                     } else if d.len == 0 {
@@ -268,7 +316,12 @@ impl Rplidar {
     /// GET_LIDAR_CONF: the data of entry `key` (for scan mode `mode` when given).
     pub fn lidar_conf(&mut self, key: u32, mode: Option<u16>) -> Result<Vec<u8>, RplidarError> {
         let payload = protocol::conf_request_payload(key, mode);
-        let p = self.request("GET_LIDAR_CONF", cmd::GET_LIDAR_CONF, &payload, ans::GET_LIDAR_CONF)?;
+        let p = self.request(
+            "GET_LIDAR_CONF",
+            cmd::GET_LIDAR_CONF,
+            &payload,
+            ans::GET_LIDAR_CONF,
+        )?;
         Ok(protocol::conf_answer_data(key, &p)?.to_vec())
     }
 
@@ -294,9 +347,11 @@ impl Rplidar {
             id,
             us_per_sample_q8: protocol::conf_u32("µs per sample", &us)?,
             max_distance_q8: protocol::conf_u32("max distance", &dist)?,
-            answer: *answer
-                .first()
-                .ok_or(ProtocolError::PayloadTooShort { what: "scan mode answer type", len: 0, need: 1 })?,
+            answer: *answer.first().ok_or(ProtocolError::PayloadTooShort {
+                what: "scan mode answer type",
+                len: 0,
+                need: 1,
+            })?,
             name: protocol::conf_name(&name)?,
         })
     }
@@ -319,7 +374,13 @@ impl Rplidar {
         };
         let typical_mode = self.typical_mode()?;
         let modes = self.scan_modes()?;
-        Ok(DeviceReport { info, health, sample_rate, typical_mode, modes })
+        Ok(DeviceReport {
+            info,
+            health,
+            sample_rate,
+            typical_mode,
+            modes,
+        })
     }
 
     /// Starts scanning in `choice` (the SDK's sequence: STOP, GET_INFO, health check, mode
@@ -331,12 +392,17 @@ impl Rplidar {
         }
     }
 
-    fn start_scan_inner(&mut self, choice: &ModeChoice) -> Result<(ScanMode, Format), RplidarError> {
+    fn start_scan_inner(
+        &mut self,
+        choice: &ModeChoice,
+    ) -> Result<(ScanMode, Format), RplidarError> {
         self.stop()?;
         let info = self.device_info()?;
         let health = self.health()?;
         if health.status == 2 {
-            return Err(RplidarError::HealthError { code: health.error_code });
+            return Err(RplidarError::HealthError {
+                code: health.error_code,
+            });
         }
         let mode = match choice {
             ModeChoice::Typical => {
@@ -346,8 +412,15 @@ impl Rplidar {
             ModeChoice::Id(id) => self.scan_mode(*id)?,
             ModeChoice::Name(name) => {
                 let modes = self.scan_modes()?;
-                let names = modes.iter().map(|m| m.name.clone()).collect::<Vec<_>>().join(", ");
-                modes.into_iter().find(|m| &m.name == name).ok_or(RplidarError::UnknownMode(name.clone(), names))?
+                let names = modes
+                    .iter()
+                    .map(|m| m.name.clone())
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                modes
+                    .into_iter()
+                    .find(|m| &m.name == name)
+                    .ok_or(RplidarError::UnknownMode(name.clone(), names))?
             }
         };
         let format = Format::from_answer(mode.answer)?;
@@ -357,7 +430,10 @@ impl Rplidar {
         let _ = self.port.clear(serialport::ClearBuffer::Input);
         let (command, payload): (u8, Vec<u8>) = match format {
             Format::Standard => (cmd::SCAN, Vec::new()),
-            Format::Capsule(_) => (cmd::EXPRESS_SCAN, protocol::express_scan_payload(mode.id).to_vec()),
+            Format::Capsule(_) => (
+                cmd::EXPRESS_SCAN,
+                protocol::express_scan_payload(mode.id).to_vec(),
+            ),
         };
         self.send(command, &payload)?;
         // The descriptor, then the stream; bytes after the descriptor stay in `pending`.
@@ -365,13 +441,20 @@ impl Rplidar {
         let mut scanner = DescriptorScanner::new();
         loop {
             if Instant::now() >= deadline {
-                return Err(RplidarError::Timeout { what: "scan start", ms: self.opts.answer_timeout.as_millis() as u64 });
+                return Err(RplidarError::Timeout {
+                    what: "scan start",
+                    ms: self.opts.answer_timeout.as_millis() as u64,
+                });
             }
             let n = self.read_some()?;
             let (used, d) = scanner.feed(&self.rx[..n]);
             if let Some(d) = d {
                 if d.answer != mode.answer {
-                    return Err(ProtocolError::UnexpectedAnswerType { expected: mode.answer, got: d.answer }.into());
+                    return Err(ProtocolError::UnexpectedAnswerType {
+                        expected: mode.answer,
+                        got: d.answer,
+                    }
+                    .into());
                 }
                 self.pending.clear();
                 self.pending.extend_from_slice(&self.rx[used..n]);
@@ -391,7 +474,10 @@ pub struct ScanStream {
 }
 
 fn now_us() -> i64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_micros() as i64).unwrap_or(0)
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_micros() as i64)
+        .unwrap_or(0)
 }
 
 impl ScanStream {
@@ -405,7 +491,13 @@ impl ScanStream {
             inverted: o.inverted,
         };
         let decoder = StreamDecoder::new(format, mode.sample_duration_us(), o.resync);
-        ScanStream { lidar, mode, decoder, builder: LaserScanBuilder::new(params), rotation_start_us: now_us() }
+        ScanStream {
+            lidar,
+            mode,
+            decoder,
+            builder: LaserScanBuilder::new(params),
+            rotation_start_us: now_us(),
+        }
     }
 
     /// The running scan mode.
@@ -439,7 +531,9 @@ impl ScanStream {
                 }
             }
             if last_progress.elapsed() >= silence {
-                return Err(RplidarError::Silent { ms: silence.as_millis() as u64 });
+                return Err(RplidarError::Silent {
+                    ms: silence.as_millis() as u64,
+                });
             }
             let n = self.lidar.read_some()?;
             if n > 0 {

@@ -21,7 +21,13 @@ pub fn single_response(answer: u8, payload: &[u8], out: &mut Vec<u8>) {
 pub fn standard_node(start: bool, quality: u8, angle_q6: u32, dist_q2: u16, out: &mut Vec<u8>) {
     let b0 = ((quality & 0x3F) << 2) | if start { 0b01 } else { 0b10 };
     let a = (((angle_q6 & 0x7FFF) as u16) << 1) | 1;
-    out.extend_from_slice(&[b0, a as u8, (a >> 8) as u8, dist_q2 as u8, (dist_q2 >> 8) as u8]);
+    out.extend_from_slice(&[
+        b0,
+        a as u8,
+        (a >> 8) as u8,
+        dist_q2 as u8,
+        (dist_q2 >> 8) as u8,
+    ]);
 }
 
 fn seal(c: &mut [u8]) {
@@ -62,7 +68,13 @@ pub fn ultra_dense_word(dist_mm: u32, quality: u8) -> u32 {
 }
 
 /// Appends an ultra-dense capsule (0x86) holding 64 samples (distance mm, quality).
-pub fn ultra_dense_capsule(timestamp: u32, start_q6: u16, start: bool, samples: &[(u32, u8); 64], out: &mut Vec<u8>) {
+pub fn ultra_dense_capsule(
+    timestamp: u32,
+    start_q6: u16,
+    start: bool,
+    samples: &[(u32, u8); 64],
+    out: &mut Vec<u8>,
+) {
     let mut c = [0u8; ULTRA_DENSE_LEN];
     c[2..6].copy_from_slice(&timestamp.to_le_bytes());
     c[8..10].copy_from_slice(&start_word(start_q6, start));

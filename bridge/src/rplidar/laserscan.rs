@@ -50,12 +50,19 @@ pub struct LaserScanParams {
 impl LaserScanParams {
     /// The S2 launch-file settings for a mode's sample duration and max distance.
     pub fn s2(us_per_sample: f32, max_distance_m: f32) -> Self {
-        LaserScanParams { us_per_sample, scan_frequency_hz: 10.0, max_distance_m, angle_compensate: true, inverted: false }
+        LaserScanParams {
+            us_per_sample,
+            scan_frequency_hz: 10.0,
+            max_distance_m,
+            angle_compensate: true,
+            inverted: false,
+        }
     }
 
     /// rplidar_ros's `angle_compensate_multiple` (a `float`), at least 1.
     pub fn compensate_multiple(&self) -> f32 {
-        let points_per_circle = (1_000_000.0f32 / self.us_per_sample / self.scan_frequency_hz) as i32;
+        let points_per_circle =
+            (1_000_000.0f32 / self.us_per_sample / self.scan_frequency_hz) as i32;
         let m = (f64::from(points_per_circle) / 360.0 + 1.0) as f32;
         if m < 1.0 { 1.0 } else { m }
     }
@@ -77,7 +84,11 @@ pub struct LaserScanBuilder {
 impl LaserScanBuilder {
     /// A builder for these parameters.
     pub fn new(params: LaserScanParams) -> Self {
-        LaserScanBuilder { params, work: Vec::new(), bins: Vec::new() }
+        LaserScanBuilder {
+            params,
+            work: Vec::new(),
+            bins: Vec::new(),
+        }
     }
 
     /// The parameters.
@@ -86,7 +97,12 @@ impl LaserScanBuilder {
     }
 
     /// Fills `out` from one rotation (nodes in arrival order), with `stamp_us` as its stamp.
-    pub fn build(&mut self, rotation: &[Node], stamp_us: i64, out: &mut Scan) -> Result<(), ScanBuildError> {
+    pub fn build(
+        &mut self,
+        rotation: &[Node],
+        stamp_us: i64,
+        out: &mut Scan,
+    ) -> Result<(), ScanBuildError> {
         if rotation.is_empty() {
             return Err(ScanBuildError::Empty);
         }
@@ -181,13 +197,26 @@ fn ascend_scan_data(nodes: &mut [Node]) -> bool {
 }
 
 /// rplidar_ros's `publish_scan` (`inverted` and `range_max` from the parameters).
-fn publish(nodes: &[Node], angle_min: f32, angle_max: f32, p: &LaserScanParams, stamp_us: i64, out: &mut Scan) {
+fn publish(
+    nodes: &[Node],
+    angle_min: f32,
+    angle_max: f32,
+    p: &LaserScanParams,
+    stamp_us: i64,
+    out: &mut Scan,
+) {
     let n = nodes.len();
     let reversed = angle_max > angle_min;
     let (amin, amax) = if reversed {
-        ((PI - f64::from(angle_max)) as f32, (PI - f64::from(angle_min)) as f32)
+        (
+            (PI - f64::from(angle_max)) as f32,
+            (PI - f64::from(angle_min)) as f32,
+        )
     } else {
-        ((PI - f64::from(angle_min)) as f32, (PI - f64::from(angle_max)) as f32)
+        (
+            (PI - f64::from(angle_min)) as f32,
+            (PI - f64::from(angle_max)) as f32,
+        )
     };
     let inc = ((f64::from(amax) - f64::from(amin)) / (n as f64 - 1.0)) as f32;
     out.stamp_us = stamp_us;
@@ -228,7 +257,9 @@ mod tests {
     fn a_point_at_raw_90_degrees_lands_at_ros_90_degrees() {
         // θ_ROS = π − θ_raw: raw 90° (clockwise, to the right seen from above... lidar frame)
         // maps to +90°; raw 0° maps to ±180°.
-        let mut rot: Vec<Node> = (0..3200).map(|k| node(k as f64 * 360.0 / 3200.0, 0)).collect();
+        let mut rot: Vec<Node> = (0..3200)
+            .map(|k| node(k as f64 * 360.0 / 3200.0, 0))
+            .collect();
         rot[800] = node(90.0, 2000);
         rot[0] = node(0.0, 1000);
         let mut b = LaserScanBuilder::new(LaserScanParams::s2(31.25, 30.0));
@@ -244,10 +275,23 @@ mod tests {
             .filter(|(_, r)| r.is_finite())
             .map(|(i, r)| (s.angle_min_rad + i as f64 * s.angle_increment_rad, *r))
             .collect();
-        assert!(beams.iter().any(|&(a, r)| (a - PI / 2.0).abs() < 0.01 && r == 2.0), "{beams:?}");
-        assert!(beams.iter().any(|&(a, r)| (a.abs() - PI).abs() < 0.01 && r == 1.0), "{beams:?}");
+        assert!(
+            beams
+                .iter()
+                .any(|&(a, r)| (a - PI / 2.0).abs() < 0.01 && r == 2.0),
+            "{beams:?}"
+        );
+        assert!(
+            beams
+                .iter()
+                .any(|&(a, r)| (a.abs() - PI).abs() < 0.01 && r == 1.0),
+            "{beams:?}"
+        );
         assert!(s.ranges_m.iter().filter(|r| r.is_finite()).count() >= 20);
-        assert_eq!(s.intensities[s.ranges_m.iter().position(|r| r.is_finite()).unwrap()], 47.0);
+        assert_eq!(
+            s.intensities[s.ranges_m.iter().position(|r| r.is_finite()).unwrap()],
+            47.0
+        );
         // The published span is −π..π as rplidar_ros's float arithmetic gives it.
         assert!((s.angle_min_rad + PI).abs() < 1e-6);
         assert!(s.angle_increment_rad > 0.0);
@@ -255,8 +299,17 @@ mod tests {
 
     #[test]
     fn without_compensation_the_span_is_first_to_last_valid() {
-        let rot = vec![node(10.0, 0), node(20.0, 1000), node(30.0, 0), node(40.0, 3000), node(50.0, 0)];
-        let mut b = LaserScanBuilder::new(LaserScanParams { angle_compensate: false, ..LaserScanParams::s2(31.25, 30.0) });
+        let rot = vec![
+            node(10.0, 0),
+            node(20.0, 1000),
+            node(30.0, 0),
+            node(40.0, 3000),
+            node(50.0, 0),
+        ];
+        let mut b = LaserScanBuilder::new(LaserScanParams {
+            angle_compensate: false,
+            ..LaserScanParams::s2(31.25, 30.0)
+        });
         let mut s = Scan::default();
         b.build(&rot, 0, &mut s).unwrap();
         // ascendScanData moves the invalid middle node to front + 2·(360°/5) = 144°, past the
@@ -266,7 +319,10 @@ mod tests {
         assert!((s.angle_min_rad - (PI - 40f64.to_radians())).abs() < 2e-4);
         assert!((s.angle_increment_rad - 20f64.to_radians()).abs() < 2e-4);
         assert_eq!(s.ranges_m, [3.0, 1.0]);
-        assert!(matches!(b.build(&[node(1.0, 5)], 0, &mut s), Err(ScanBuildError::NoSpan { valid: 1 })));
+        assert!(matches!(
+            b.build(&[node(1.0, 5)], 0, &mut s),
+            Err(ScanBuildError::NoSpan { valid: 1 })
+        ));
     }
 
     #[test]
@@ -277,6 +333,9 @@ mod tests {
         b.build(&rot, 0, &mut s).unwrap();
         assert_eq!(s.ranges_m.len(), 10);
         assert!(s.ranges_m.iter().all(|r| r.is_infinite()));
-        assert!(matches!(b.build(&[], 0, &mut s), Err(ScanBuildError::Empty)));
+        assert!(matches!(
+            b.build(&[], 0, &mut s),
+            Err(ScanBuildError::Empty)
+        ));
     }
 }

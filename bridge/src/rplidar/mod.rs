@@ -22,7 +22,9 @@ pub mod node;
 pub mod protocol;
 pub mod stream;
 
-pub use driver::{DeviceReport, DriverOptions, ModeChoice, Rplidar, RplidarError, S2_BAUD, ScanStream};
+pub use driver::{
+    DeviceReport, DriverOptions, ModeChoice, Rplidar, RplidarError, S2_BAUD, ScanStream,
+};
 pub use laserscan::{LaserScanBuilder, LaserScanParams, ScanBuildError};
 pub use node::Node;
 pub use protocol::{DeviceInfo, Health, ProtocolError, SampleRate, ScanMode};

@@ -86,7 +86,13 @@ mod tests {
         let q6: u16 = 5792;
         let a = (q6 << 1) | 1;
         let d: u16 = 4937;
-        let b = [(15 << 2) | 0b01, a as u8, (a >> 8) as u8, d as u8, (d >> 8) as u8];
+        let b = [
+            (15 << 2) | 0b01,
+            a as u8,
+            (a >> 8) as u8,
+            d as u8,
+            (d >> 8) as u8,
+        ];
         assert!(standard_byte0_ok(b[0]) && standard_byte1_ok(b[1]));
         let n = decode_standard(&b);
         assert!(n.is_sync());

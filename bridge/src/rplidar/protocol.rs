@@ -83,7 +83,9 @@ pub const MAX_RESPONSE_LEN: u32 = 1024;
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum ProtocolError {
     /// The descriptor announced a payload larger than [`MAX_RESPONSE_LEN`].
-    #[error("response descriptor announces {len} bytes per packet (at most {MAX_RESPONSE_LEN} accepted)")]
+    #[error(
+        "response descriptor announces {len} bytes per packet (at most {MAX_RESPONSE_LEN} accepted)"
+    )]
     ResponseTooLong {
         /// Announced length.
         len: u32,
@@ -115,7 +117,9 @@ pub enum ProtocolError {
         got: u32,
     },
     /// A scan answer type this decoder does not handle.
-    #[error("scan answer type 0x{0:02X} is not supported (supported: 0x81 standard, 0x85 dense, 0x86 ultra-dense)")]
+    #[error(
+        "scan answer type 0x{0:02X} is not supported (supported: 0x81 standard, 0x85 dense, 0x86 ultra-dense)"
+    )]
     UnsupportedScanAnswer(u8),
     /// The request payload does not fit in one byte of length.
     #[error("request payload of {0} bytes is longer than 255")]
@@ -135,7 +139,8 @@ pub fn encode_request(cmd: u8, payload: &[u8], out: &mut Vec<u8>) -> Result<(), 
     out.push(SYNC_A5);
     out.push(cmd);
     if cmd & 0x80 != 0 || !payload.is_empty() {
-        let size = u8::try_from(payload.len()).map_err(|_| ProtocolError::RequestTooLong(payload.len()))?;
+        let size = u8::try_from(payload.len())
+            .map_err(|_| ProtocolError::RequestTooLong(payload.len()))?;
         out.push(size);
         out.extend_from_slice(payload);
         let chk = request_checksum(out);
@@ -193,7 +198,11 @@ impl Descriptor {
             1 => SendMode::Loop,
             m => SendMode::Other(m as u8),
         };
-        Some(Descriptor { len: word & 0x3FFF_FFFF, mode, answer: b[6] })
+        Some(Descriptor {
+            len: word & 0x3FFF_FFFF,
+            mode,
+            answer: b[6],
+        })
     }
 
     /// Encodes this descriptor (device side).
@@ -278,7 +287,12 @@ impl DeviceInfo {
         need("GET_INFO", p, 20)?;
         let mut serial = [0u8; 16];
         serial.copy_from_slice(&p[4..20]);
-        Ok(DeviceInfo { model: p[0], firmware: u16::from_le_bytes([p[1], p[2]]), hardware: p[3], serial })
+        Ok(DeviceInfo {
+            model: p[0],
+            firmware: u16::from_le_bytes([p[1], p[2]]),
+            hardware: p[3],
+            serial,
+        })
     }
 
     /// Encodes the 20-byte payload (device side).
@@ -328,7 +342,10 @@ impl Health {
     /// Decodes the 3-byte payload.
     pub fn parse(p: &[u8]) -> Result<Self, ProtocolError> {
         need("GET_HEALTH", p, 3)?;
-        Ok(Health { status: p[0], error_code: u16::from_le_bytes([p[1], p[2]]) })
+        Ok(Health {
+            status: p[0],
+            error_code: u16::from_le_bytes([p[1], p[2]]),
+        })
     }
 
     /// Encodes the 3-byte payload (device side).
@@ -361,7 +378,10 @@ impl SampleRate {
     /// Decodes the 4-byte payload.
     pub fn parse(p: &[u8]) -> Result<Self, ProtocolError> {
         need("GET_SAMPLERATE", p, 4)?;
-        Ok(SampleRate { std_us: u16::from_le_bytes([p[0], p[1]]), express_us: u16::from_le_bytes([p[2], p[3]]) })
+        Ok(SampleRate {
+            std_us: u16::from_le_bytes([p[0], p[1]]),
+            express_us: u16::from_le_bytes([p[2], p[3]]),
+        })
     }
 }
 
@@ -391,7 +411,11 @@ pub fn conf_u32(what: &'static str, data: &[u8]) -> Result<u32, ProtocolError> {
 /// UTF-8.
 pub fn conf_name(data: &[u8]) -> Result<String, ProtocolError> {
     if data.is_empty() {
-        return Err(ProtocolError::PayloadTooShort { what: "scan mode name", len: 0, need: 1 });
+        return Err(ProtocolError::PayloadTooShort {
+            what: "scan mode name",
+            len: 0,
+            need: 1,
+        });
     }
     let d = &data[..data.len().min(64)];
     let end = d.iter().position(|&b| b == 0).unwrap_or(d.len());
@@ -434,7 +458,11 @@ impl ScanMode {
 
 fn need(what: &'static str, p: &[u8], n: usize) -> Result<(), ProtocolError> {
     if p.len() < n {
-        Err(ProtocolError::PayloadTooShort { what, len: p.len(), need: n })
+        Err(ProtocolError::PayloadTooShort {
+            what,
+            len: p.len(),
+            need: n,
+        })
     } else {
         Ok(())
     }
@@ -466,16 +494,40 @@ mod tests {
         let mut out = Vec::new();
         encode_request(cmd::HQ_MOTOR_SPEED_CTRL, &600u16.to_le_bytes(), &mut out).unwrap();
         // 600 = 0x0258: A5 A8 02 58 02, checksum A5^A8^02^58^02 = 0x55.
-        assert_eq!(out, [0xA5, 0xA8, 0x02, 0x58, 0x02, 0xA5 ^ 0xA8 ^ 0x02 ^ 0x58 ^ 0x02]);
+        assert_eq!(
+            out,
+            [
+                0xA5,
+                0xA8,
+                0x02,
+                0x58,
+                0x02,
+                0xA5 ^ 0xA8 ^ 0x02 ^ 0x58 ^ 0x02
+            ]
+        );
         assert_eq!(out[5], 0x55);
     }
 
     #[test]
     fn documented_descriptors_parse() {
         let d = Descriptor::parse(&[0xA5, 0x5A, 0x05, 0, 0, 0x40, 0x81]).unwrap();
-        assert_eq!(d, Descriptor { len: 5, mode: SendMode::Loop, answer: 0x81 });
+        assert_eq!(
+            d,
+            Descriptor {
+                len: 5,
+                mode: SendMode::Loop,
+                answer: 0x81
+            }
+        );
         let d = Descriptor::parse(&[0xA5, 0x5A, 0x14, 0, 0, 0, 0x04]).unwrap();
-        assert_eq!(d, Descriptor { len: 20, mode: SendMode::Single, answer: 0x04 });
+        assert_eq!(
+            d,
+            Descriptor {
+                len: 20,
+                mode: SendMode::Single,
+                answer: 0x04
+            }
+        );
         assert_eq!(d.encode(), [0xA5, 0x5A, 0x14, 0, 0, 0, 0x04]);
         assert!(Descriptor::parse(&[0xA5, 0x5B, 0x14, 0, 0, 0, 0x04]).is_none());
     }
@@ -483,10 +535,19 @@ mod tests {
     #[test]
     fn scanner_skips_noise_and_a_lone_a5() {
         let mut s = DescriptorScanner::new();
-        let bytes = [0x12, 0xA5, 0xA5, 0x5A, 0x03, 0, 0, 0, 0x06, 0x00, 0x00, 0x00];
+        let bytes = [
+            0x12, 0xA5, 0xA5, 0x5A, 0x03, 0, 0, 0, 0x06, 0x00, 0x00, 0x00,
+        ];
         let (n, d) = s.feed(&bytes);
         assert_eq!(n, 9);
-        assert_eq!(d.unwrap(), Descriptor { len: 3, mode: SendMode::Single, answer: 0x06 });
+        assert_eq!(
+            d.unwrap(),
+            Descriptor {
+                len: 3,
+                mode: SendMode::Single,
+                answer: 0x06
+            }
+        );
         assert_eq!(s.skipped(), 2);
     }
 
@@ -505,7 +566,10 @@ mod tests {
         assert!(i.serial_hex().starts_with("AB00"));
         assert!(i.has_rpm_motor_control());
         assert_eq!(DeviceInfo { model: 0x18, ..i }.model_name(), "A1M8");
-        assert!(matches!(DeviceInfo::parse(&p[..19]), Err(ProtocolError::PayloadTooShort { len: 19, .. })));
+        assert!(matches!(
+            DeviceInfo::parse(&p[..19]),
+            Err(ProtocolError::PayloadTooShort { len: 19, .. })
+        ));
     }
 
     #[test]
@@ -516,7 +580,10 @@ mod tests {
         assert_eq!(conf_u16("typical", d).unwrap(), 1);
         assert!(matches!(
             conf_answer_data(conf::SCAN_MODE_COUNT, &p),
-            Err(ProtocolError::ConfKeyMismatch { asked: 0x70, got: 0x7C })
+            Err(ProtocolError::ConfKeyMismatch {
+                asked: 0x70,
+                got: 0x7C
+            })
         ));
         assert!(conf_u32("us", &[1, 2]).is_err());
         assert_eq!(conf_name(b"DenseBoost\0junk").unwrap(), "DenseBoost");
@@ -525,7 +592,13 @@ mod tests {
 
     #[test]
     fn scan_mode_numbers_follow_the_sdk() {
-        let m = ScanMode { id: 1, us_per_sample_q8: 8000, max_distance_q8: 30 << 8 | 0x80, answer: 0x85, name: "DenseBoost".into() };
+        let m = ScanMode {
+            id: 1,
+            us_per_sample_q8: 8000,
+            max_distance_q8: 30 << 8 | 0x80,
+            answer: 0x85,
+            name: "DenseBoost".into(),
+        };
         assert_eq!(m.us_per_sample(), 31.25);
         assert_eq!(m.sample_duration_us(), 31);
         assert_eq!(m.max_distance_m(), 30.0);

@@ -205,7 +205,11 @@ impl StreamDecoder {
 
     /// The last completed rotation (nodes in arrival order, first one flagged sync).
     pub fn rotation(&self) -> &[Node] {
-        if self.asm.has_ready { &self.asm.ready } else { &[] }
+        if self.asm.has_ready {
+            &self.asm.ready
+        } else {
+            &[]
+        }
     }
 
     /// Marks the ready rotation as taken and returns it.
@@ -231,10 +235,16 @@ impl StreamDecoder {
                 Format::Capsule(kind) => self.byte_capsule(kind, b),
             };
             if done {
-                return Fed { consumed: i, rotation_ready: true };
+                return Fed {
+                    consumed: i,
+                    rotation_ready: true,
+                };
             }
         }
-        Fed { consumed: input.len(), rotation_ready: false }
+        Fed {
+            consumed: input.len(),
+            rotation_ready: false,
+        }
     }
 
     fn byte_standard(&mut self, b: u8) -> bool {
@@ -263,7 +273,13 @@ impl StreamDecoder {
             return false;
         }
         self.len = 0;
-        let raw: [u8; STANDARD_NODE_LEN] = [self.buf[0], self.buf[1], self.buf[2], self.buf[3], self.buf[4]];
+        let raw: [u8; STANDARD_NODE_LEN] = [
+            self.buf[0],
+            self.buf[1],
+            self.buf[2],
+            self.buf[3],
+            self.buf[4],
+        ];
         let n = node::decode_standard(&raw);
         if self.resync == Resync::Robust && u16::from_le_bytes([raw[1], raw[2]]) >> 1 >= 360 * 64 {
             self.stats.nodes_rejected += 1;
@@ -302,7 +318,8 @@ impl StreamDecoder {
             return false;
         }
         self.len = 0;
-        if capsule::received_checksum(&self.buf) != capsule::computed_checksum(&self.buf[..cap_len]) {
+        if capsule::received_checksum(&self.buf) != capsule::computed_checksum(&self.buf[..cap_len])
+        {
             self.stats.checksum_errors += 1;
             match self.resync {
                 Resync::Sdk => {
@@ -355,7 +372,9 @@ impl StreamDecoder {
         if self.prev_ready {
             let diff = capsule::diff_q8(capsule::start_word(kind, &self.prev), word);
             let too_far = diff > capsule::max_diff_q8(kind, self.sample_duration_us)
-                || (self.resync == Resync::Robust && self.last_diff_q8 > 0 && diff > self.last_diff_q8 + self.last_diff_q8 / 2);
+                || (self.resync == Resync::Robust
+                    && self.last_diff_q8 > 0
+                    && diff > self.last_diff_q8 + self.last_diff_q8 / 2);
             self.last_diff_q8 = diff;
             if too_far {
                 self.stats.capsules_dropped += 1;
@@ -430,7 +449,11 @@ mod tests {
         let rs = rotations(&mut sdk, &bytes);
         let rr = rotations(&mut rob, &bytes);
         assert_eq!(rr[1].len(), 3200, "robust loses nothing");
-        assert_eq!(rs[1].len(), 3200 - 40, "the SDK loses the capsule before the garbage");
+        assert_eq!(
+            rs[1].len(),
+            3200 - 40,
+            "the SDK loses the capsule before the garbage"
+        );
         assert_eq!(sdk.stats().bytes_skipped, 3);
         assert_eq!(rob.stats().bytes_skipped, 3);
     }
@@ -448,7 +471,12 @@ mod tests {
         // Robust: capsule 100 is gone, capsule 99 spans a double gap and is dropped by the angle
         // check, capsule 101 is found by backtracking: 2 capsules lost.
         assert_eq!(rr[1].len(), 3200 - 80);
-        assert!(rs[1].len() < rr[1].len(), "sdk {} robust {}", rs[1].len(), rr[1].len());
+        assert!(
+            rs[1].len() < rr[1].len(),
+            "sdk {} robust {}",
+            rs[1].len(),
+            rr[1].len()
+        );
         // No node lies in a stretched capsule: consecutive angles stay close.
         for w in rr[1].windows(2) {
             let d = w[1].angle_deg() - w[0].angle_deg();
