@@ -56,6 +56,10 @@ struct ScanArgs {
     /// Print each scan as one JSON line (ranges in m, null = no return).
     #[arg(long)]
     json: bool,
+    /// Print each rotation's raw nodes as one JSON line instead of scans:
+    /// `{"nodes": [[angle_z_q14, dist_mm_q2, quality, flag], ...]}` in arrival order.
+    #[arg(long, conflicts_with = "json")]
+    nodes: bool,
     /// Scan mode by name or id (default: the device's typical mode, DenseBoost on an S2).
     #[arg(long)]
     mode: Option<String>,
@@ -209,6 +213,27 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
     let mut out = std::io::stdout().lock();
     let mut n = 0u64;
     while a.count.is_none_or(|c| n < c) {
+        if a.nodes {
+            let stats = st.stats();
+            let rot = st
+                .next_rotation()
+                .with_context(|| format!("after {n} rotation(s), {stats:?}"))?;
+            n += 1;
+            let v: Vec<[u32; 4]> = rot
+                .iter()
+                .map(|x| {
+                    [
+                        u32::from(x.angle_z_q14),
+                        x.dist_mm_q2,
+                        u32::from(x.quality),
+                        u32::from(x.flag),
+                    ]
+                })
+                .collect();
+            writeln!(out, "{}", serde_json::json!({ "nodes": v }))?;
+            out.flush()?;
+            continue;
+        }
         st.next_scan(&mut scan)
             .with_context(|| format!("after {n} scan(s), {:?}", st.stats()))?;
         n += 1;

@@ -407,10 +407,14 @@ impl Device {
             let mut restart = k == 0;
             let mut flip = None;
             let mut keep = None;
-            for (at, f) in self.cfg.faults.clone() {
-                if at != k {
-                    continue;
-                }
+            let due: Vec<Fault> = self
+                .cfg
+                .faults
+                .iter()
+                .filter(|(at, _)| *at == k)
+                .map(|(_, f)| f.clone())
+                .collect();
+            for f in due {
                 match f {
                     Fault::Garbage(g) => self.write_all(&g),
                     Fault::Flip(o) => flip = Some(o),

@@ -6,6 +6,7 @@
 //! and an unplugged device (or a closed pseudo-terminal) gives [`RplidarError::Unplugged`].
 
 use super::laserscan::{LaserScanBuilder, LaserScanParams, ScanBuildError};
+use super::node::Node;
 use super::protocol::{
     self, DescriptorScanner, DeviceInfo, Health, ProtocolError, SampleRate, ScanMode, ans, cmd,
     conf,
@@ -519,6 +520,19 @@ impl ScanStream {
     /// (the previous one completed), µs since the Unix epoch: what rplidar_ros's "time before the
     /// grab call" amounts to when it keeps up with the device.
     pub fn next_scan(&mut self, out: &mut Scan) -> Result<(), RplidarError> {
+        let stamp = self.wait_rotation()?;
+        self.builder.build(self.decoder.rotation(), stamp, out)?;
+        Ok(())
+    }
+
+    /// Blocks until the next rotation and returns its nodes (arrival order, raw SDK units).
+    pub fn next_rotation(&mut self) -> Result<&[Node], RplidarError> {
+        self.wait_rotation()?;
+        Ok(self.decoder.rotation())
+    }
+
+    /// Reads until a rotation completes; returns its stamp.
+    fn wait_rotation(&mut self) -> Result<i64, RplidarError> {
         let silence = self.lidar.opts.silence_timeout;
         let mut last_progress = Instant::now();
         loop {
@@ -527,7 +541,7 @@ impl ScanStream {
                 let fed = self.decoder.feed(&self.lidar.pending);
                 self.lidar.pending.drain(..fed.consumed);
                 if fed.rotation_ready {
-                    return self.finish(out);
+                    return Ok(self.finish());
                 }
             }
             if last_progress.elapsed() >= silence {
@@ -548,20 +562,15 @@ impl ScanStream {
                     last_progress = Instant::now();
                 }
                 if fed.rotation_ready {
-                    return self.finish(out);
+                    return Ok(self.finish());
                 }
             }
         }
     }
 
-    fn finish(&mut self, out: &mut Scan) -> Result<(), RplidarError> {
-        let stamp = self.rotation_start_us;
-        self.rotation_start_us = now_us();
-        let Some(rot) = self.decoder.take_rotation() else {
-            return Ok(());
-        };
-        self.builder.build(rot, stamp, out)?;
-        Ok(())
+    fn finish(&mut self) -> i64 {
+        self.decoder.take_rotation();
+        std::mem::replace(&mut self.rotation_start_us, now_us())
     }
 
     /// Stops scanning (STOP) and returns the idle driver.

@@ -203,13 +203,10 @@ impl StreamDecoder {
         self.stats
     }
 
-    /// The last completed rotation (nodes in arrival order, first one flagged sync).
+    /// The last completed rotation (nodes in arrival order, first one flagged sync), whether or
+    /// not it was taken; empty before the first one. Valid until the next rotation completes.
     pub fn rotation(&self) -> &[Node] {
-        if self.asm.has_ready {
-            &self.asm.ready
-        } else {
-            &[]
-        }
+        &self.asm.ready
     }
 
     /// Marks the ready rotation as taken and returns it.
