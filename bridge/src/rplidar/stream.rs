@@ -18,8 +18,11 @@
 //!   right after a truncated capsule is still found;
 //! * the cached capsule survives garbage; instead of trusting the framing, a lost capsule is
 //!   detected by its angle: when the span between two capsule starts exceeds 1.5 × the previous
-//!   span (the rotation rate changes by far less between capsules, 1-2 ms apart), the capsules
-//!   were not adjacent, so the cached one is dropped rather than stretched over the gap;
+//!   accepted span (the rotation rate changes by far less between capsules, 1-2 ms apart; four
+//!   wide spans in a row are taken as a real change of rate), the capsules
+//!   were not adjacent, so the cached one is dropped rather than stretched over the gap; when
+//!   bytes were lost before any span is known (right after the start), the cached capsule is
+//!   dropped as the SDK would;
 //! * standard 5-byte nodes with an impossible angle (≥ 360°) are dropped (they have only two
 //!   check bits, so a misaligned stream passes the checks one time in four).
 //!
@@ -167,7 +170,12 @@ pub struct StreamDecoder {
     len: usize,
     prev: [u8; MAX_CAPSULE_LEN],
     prev_ready: bool,
+    /// Bytes were skipped since the cached capsule (garbage or a failed capsule).
+    gap: bool,
+    /// Span of the last accepted capsule (q8 degrees), 0 when unknown.
     last_diff_q8: i32,
+    /// Consecutive spans rejected as too wide against `last_diff_q8`.
+    wide_rejects: u8,
     emit: EmitState,
     asm: Assembler,
     stats: Stats,
@@ -186,7 +194,9 @@ impl StreamDecoder {
             len: 0,
             prev: [0; MAX_CAPSULE_LEN],
             prev_ready: false,
+            gap: false,
             last_diff_q8: 0,
+            wide_rejects: 0,
             emit: EmitState::default(),
             asm: Assembler::new(),
             stats: Stats::default(),
@@ -318,6 +328,7 @@ impl StreamDecoder {
         if capsule::received_checksum(&self.buf) != capsule::computed_checksum(&self.buf[..cap_len])
         {
             self.stats.checksum_errors += 1;
+            self.gap = true;
             match self.resync {
                 Resync::Sdk => {
                     self.stats.bytes_skipped += cap_len as u64;
@@ -343,6 +354,7 @@ impl StreamDecoder {
     }
 
     fn framing_error(&mut self) {
+        self.gap = true;
         if self.resync == Resync::Sdk {
             self.drop_prev();
         }
@@ -363,16 +375,26 @@ impl StreamDecoder {
             self.stats.restarts += 1;
             self.drop_prev();
             self.last_diff_q8 = 0;
+            self.wide_rejects = 0;
             self.asm.rewind();
         }
         let mut completed = false;
         if self.prev_ready {
             let diff = capsule::diff_q8(capsule::start_word(kind, &self.prev), word);
+            let robust = self.resync == Resync::Robust;
             let too_far = diff > capsule::max_diff_q8(kind, self.sample_duration_us)
-                || (self.resync == Resync::Robust
-                    && self.last_diff_q8 > 0
-                    && diff > self.last_diff_q8 + self.last_diff_q8 / 2);
-            self.last_diff_q8 = diff;
+                // A span well above the previous one: a capsule went missing in between.
+                || (robust && self.last_diff_q8 > 0 && diff > self.last_diff_q8 + self.last_diff_q8 / 2)
+                // Bytes were lost and there is no previous span to check against.
+                || (robust && self.gap && self.last_diff_q8 == 0);
+            // The reference span follows accepted capsules only, so two losses in a row cannot
+            // raise it; four wide spans in a row mean the rate really changed: adopt it.
+            if too_far && self.wide_rejects < 3 {
+                self.wide_rejects += 1;
+            } else {
+                self.last_diff_q8 = diff;
+                self.wide_rejects = 0;
+            }
             if too_far {
                 self.stats.capsules_dropped += 1;
             } else {
@@ -386,6 +408,7 @@ impl StreamDecoder {
         }
         self.prev[..cap_len].copy_from_slice(&self.buf[..cap_len]);
         self.prev_ready = true;
+        self.gap = false;
         completed
     }
 }
