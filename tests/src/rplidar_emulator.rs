@@ -427,6 +427,9 @@ impl Device {
                         return Next::Idle;
                     }
                     Fault::Unplug => {
+                        // Closing the master hangs up the slave and discards what the host has
+                        // not read yet; wait a little so the tests can count what was sent.
+                        std::thread::sleep(Duration::from_millis(300));
                         self.master = None;
                         return Next::Idle;
                     }
