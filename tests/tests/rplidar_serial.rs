@@ -249,9 +249,10 @@ fn unplug_gives_a_typed_error_and_stops() {
         }
         (ok, None)
     });
+    // Rotations complete at the 0° crossings of capsules 80, 160 and 240.
     assert_eq!(
-        ok, 2,
-        "300 capsules = 3.75 turns: two complete rotations before the unplug"
+        ok, 3,
+        "300 capsules = 3.75 turns: three complete rotations before the unplug"
     );
     let e = err.expect("an error after the unplug");
     assert!(matches!(e, RplidarError::Unplugged(_)), "{e:?}");
