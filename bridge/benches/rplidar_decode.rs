@@ -4,7 +4,9 @@
 //! `cargo bench -p agrinav-bridge --bench rplidar_decode`; throughput is in samples (elements).
 
 use agrinav_bridge::rplidar::capsule::CapsuleKind;
-use agrinav_bridge::rplidar::{Format, LaserScanBuilder, LaserScanParams, Resync, StreamDecoder, encode};
+use agrinav_bridge::rplidar::{
+    Format, LaserScanBuilder, LaserScanParams, Resync, StreamDecoder, encode,
+};
 use agrinav_controller::lidar::Scan;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -29,7 +31,13 @@ fn ultra_dense_stream() -> (Vec<u8>, u64) {
     // 64 samples per capsule, 50 capsules per turn: 7.2° per capsule.
     for k in 0..TURNS * 50 {
         let s: [(u32, u8); 64] = std::array::from_fn(|j| (u32::from(dist_mm(k * 64 + j)), 40));
-        encode::ultra_dense_capsule(k as u32, ((k as u32 * 460) % 23040) as u16, k == 0, &s, &mut out);
+        encode::ultra_dense_capsule(
+            k as u32,
+            ((k as u32 * 460) % 23040) as u16,
+            k == 0,
+            &s,
+            &mut out,
+        );
     }
     (out, (TURNS * 3200) as u64)
 }
@@ -58,8 +66,16 @@ fn decode_all(dec: &mut StreamDecoder, mut bytes: &[u8]) -> usize {
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("rplidar_decode");
     let streams = [
-        ("dense_0x85", Format::Capsule(CapsuleKind::Dense), dense_stream()),
-        ("ultra_dense_0x86", Format::Capsule(CapsuleKind::UltraDense), ultra_dense_stream()),
+        (
+            "dense_0x85",
+            Format::Capsule(CapsuleKind::Dense),
+            dense_stream(),
+        ),
+        (
+            "ultra_dense_0x86",
+            Format::Capsule(CapsuleKind::UltraDense),
+            ultra_dense_stream(),
+        ),
         ("standard_0x81", Format::Standard, standard_stream()),
     ];
     for (name, format, (bytes, samples)) in &streams {
@@ -80,7 +96,8 @@ fn bench(c: &mut Criterion) {
         let mut builder = LaserScanBuilder::new(LaserScanParams::s2(31.25, 30.0));
         let mut scan = Scan::default();
         b.iter(|| {
-            let mut dec = StreamDecoder::new(Format::Capsule(CapsuleKind::Dense), 31, Resync::Robust);
+            let mut dec =
+                StreamDecoder::new(Format::Capsule(CapsuleKind::Dense), 31, Resync::Robust);
             let mut rest = &bytes[..];
             while !rest.is_empty() {
                 let f = dec.feed(rest);

@@ -132,7 +132,7 @@ proptest! {
         for r in decode(Format::Capsule(CapsuleKind::Dense), Resync::Robust, &bytes, 333) {
             for w in r.windows(2) {
                 let step = w[1].angle_deg() - w[0].angle_deg();
-                prop_assert!(step > 0.0 || step < -300.0, "step {step}");
+                prop_assert!(!(-300.0..=0.0).contains(&step), "step {step}");
                 // The step within a capsule is one sample; between capsules at most a capsule.
                 let step = if step < 0.0 { step + 360.0 } else { step };
                 prop_assert!((step - 0.1125).abs() < 0.02 || (step > 4.0 && step < 200.0), "step {step}");

@@ -198,7 +198,6 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
     let l = open(&a.port, opts)?;
     let mut st = l
         .start_scan(&choice)
-        .map_err(|(_, e)| e)
         .with_context(|| format!("starting a scan on {}", a.port.port))?;
     let m = st.mode().clone();
     eprintln!(

@@ -27,7 +27,7 @@ fn open(emu: &Emulator, opts: DriverOptions) -> Rplidar {
 fn start(emu: &Emulator, choice: ModeChoice, opts: DriverOptions) -> ScanStream {
     match open(emu, opts).start_scan(&choice) {
         Ok(s) => s,
-        Err((_, e)) => panic!("start_scan: {e}"),
+        Err(e) => panic!("start_scan: {e}"),
     }
 }
 
@@ -127,7 +127,7 @@ fn dense_boost_scans_match_the_scene() {
             .start_scan(&ModeChoice::Typical)
         {
             Ok(s) => s,
-            Err((_, e)) => panic!("{e}"),
+            Err(e) => panic!("{e}"),
         };
         assert_eq!(st.mode().name, "DenseBoost");
         let mut out = Vec::new();
@@ -237,7 +237,7 @@ fn unplug_gives_a_typed_error_and_stops() {
             .start_scan(&ModeChoice::Typical)
         {
             Ok(s) => s,
-            Err((_, e)) => panic!("{e}"),
+            Err(e) => panic!("{e}"),
         };
         let mut s = Scan::default();
         let mut ok = 0;

@@ -30,7 +30,7 @@ pub const MAX_CAPSULE_LEN: usize = ULTRA_DENSE_LEN;
 
 impl CapsuleKind {
     /// Capsule length in bytes.
-    pub const fn len(self) -> usize {
+    pub const fn byte_len(self) -> usize {
         match self {
             CapsuleKind::Dense => DENSE_LEN,
             CapsuleKind::UltraDense => ULTRA_DENSE_LEN,

@@ -386,11 +386,10 @@ impl Rplidar {
 
     /// Starts scanning in `choice` (the SDK's sequence: STOP, GET_INFO, health check, mode
     /// lookup, motor speed, then EXPRESS_SCAN with the mode id, or SCAN for a standard mode).
-    pub fn start_scan(mut self, choice: &ModeChoice) -> Result<ScanStream, (Self, RplidarError)> {
-        match self.start_scan_inner(choice) {
-            Ok((mode, format)) => Ok(ScanStream::new(self, mode, format)),
-            Err(e) => Err((self, e)),
-        }
+    /// On error the port is closed with the driver.
+    pub fn start_scan(mut self, choice: &ModeChoice) -> Result<ScanStream, RplidarError> {
+        let (mode, format) = self.start_scan_inner(choice)?;
+        Ok(ScanStream::new(self, mode, format))
     }
 
     fn start_scan_inner(

@@ -181,13 +181,13 @@ fn ascend_scan_data(nodes: &mut [Node]) -> bool {
         }
     }
     let front = nodes[0].angle_deg();
-    for i in 1..count {
-        if nodes[i].dist_mm_q2 == 0 {
+    for (i, n) in nodes.iter_mut().enumerate().skip(1) {
+        if n.dist_mm_q2 == 0 {
             let mut expect = front + i as f32 * inc;
             if expect > 360.0 {
                 expect -= 360.0;
             }
-            nodes[i].set_angle_deg(expect);
+            n.set_angle_deg(expect);
         }
     }
     // q14 → degrees is strictly monotonic (exact in f32), so sorting by the integer is sorting by

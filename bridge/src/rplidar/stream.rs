@@ -60,7 +60,7 @@ impl Format {
     pub fn unit_len(self) -> usize {
         match self {
             Format::Standard => STANDARD_NODE_LEN,
-            Format::Capsule(k) => k.len(),
+            Format::Capsule(k) => k.byte_len(),
         }
     }
 }
@@ -320,7 +320,7 @@ impl StreamDecoder {
         }
         self.buf[self.len] = b;
         self.len += 1;
-        let cap_len = kind.len();
+        let cap_len = kind.byte_len();
         if self.len < cap_len {
             return false;
         }
@@ -369,7 +369,7 @@ impl StreamDecoder {
 
     /// A capsule passed its checksum: emit the cached one against it, then cache it.
     fn on_capsule(&mut self, kind: CapsuleKind) -> bool {
-        let cap_len = kind.len();
+        let cap_len = kind.byte_len();
         let word = capsule::start_word(kind, &self.buf);
         if word & START_FLAG != 0 {
             self.stats.restarts += 1;
