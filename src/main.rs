@@ -26,6 +26,8 @@ enum Command {
     CalibrateLidar(cli::calibrate::CalibrateArgs),
     /// Replay a step recording through the controller and print its outputs.
     Step(cli::step::StepArgs),
+    /// Talk to an RPLIDAR S2 on a serial port: device info, scans.
+    Rplidar(cli::rplidar::RplidarArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -45,5 +47,6 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::Inspect(a) => cli::inspect::run(a),
         Command::CalibrateLidar(a) => cli::calibrate::run(a),
         Command::Step(a) => cli::step::run(a),
+        Command::Rplidar(a) => cli::rplidar::run(a),
     }
 }
