@@ -18,9 +18,14 @@ pub mod recording;
 use crate::config::{Config, ConfigError, Validate, require_positive};
 use crate::control::arbiter::{Arbiter, ArbiterState, LidarSummary, VisionSummary};
 pub use crate::control::arbiter::{Mode, Reason};
+use crate::control::heading::{HeadingInput, eq14_dead_reckoning, eq18_next_heading};
 pub use crate::control::safety::SafetyFlags;
 use crate::control::safety::{Safety, SafetyInput, SafetyState};
+use crate::control::wheel_speeds;
 use crate::lidar::ScanView;
+use crate::math::wrap_angle_rad;
+use crate::pipeline::lidar::{LidarPipeline, PlannerRequest};
+use crate::pipeline::vision::VisionPipeline;
 use crate::vision::FrameView;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -298,6 +303,20 @@ pub struct StepState {
     pub intervals: Vec<IntervalReport>,
     /// Vision result of the newest valid frame.
     pub vision: VisionDiagnostics,
+    /// Heading θ_v,k (rad) in the controller's own odometry frame, integrated with Eq. (14)
+    /// from the measured yaw rate (or, without odometry, the commanded one).
+    pub heading_rad: f64,
+    /// θ when the newest valid scan was processed: directions the planner gave then are turned
+    /// into the current robot frame with it.
+    pub heading_at_scan_rad: f64,
+    /// β_rows of the newest frame with track geometry, in the odometry frame (rad).
+    pub track_angle_odom_rad: Option<f64>,
+    /// τ_rows of that frame (m, + = track centre line on the left).
+    pub track_offset_m: f64,
+    /// Yaw rate commanded last step (rad/s), the fallback for Eq. (14) without odometry.
+    pub last_omega_radps: f64,
+    /// The VFH+ planner's previous direction (state of the LiDAR pipeline).
+    pub planner_previous_rad: Option<f64>,
     /// Steps run.
     pub steps: u64,
 }
@@ -309,19 +328,21 @@ pub struct LidarSummaryState {
     pub nearest_ahead_m: Option<f64>,
     /// See [`LidarSummary::direction_rad`].
     pub direction_rad: Option<f64>,
-    /// Planner speed for the chosen direction (m/s).
+    /// Planner speed for the chosen direction (m/s); 0 when it turns on the spot.
     pub speed_mps: f64,
 }
 
 /// The whole controller state: what FMI's get/set FMU state and replays save and restore.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct ControllerState {
-    /// Step bookkeeping and the newest sensor results.
+    /// Step bookkeeping, the newest sensor results and the heading.
     pub step: StepState,
     /// The mode arbiter's memory.
     pub arbiter: ArbiterState,
     /// The safety layer's memory.
     pub safety: SafetyState,
+    /// The LiDAR pose the pipeline is built for (`None`: the `[lidar]` config's).
+    pub lidar_pose: Option<SensorPose>,
 }
 
 /// The controller: create once from a [`Config`], then call [`Controller::step_into`] (or
@@ -329,6 +350,10 @@ pub struct ControllerState {
 #[derive(Debug, Clone)]
 pub struct Controller {
     cfg: Config,
+    lidar: LidarPipeline,
+    /// The LiDAR pose `lidar` was built for; `None`: the config's calibrated pose.
+    lidar_pose: Option<SensorPose>,
+    vision: VisionPipeline,
     arbiter: Arbiter,
     safety: Safety,
     state: StepState,
@@ -339,8 +364,11 @@ impl Controller {
     pub fn new(cfg: Config) -> Result<Controller, ConfigError> {
         cfg.validate("")?;
         Ok(Controller {
+            lidar: LidarPipeline::new(&cfg),
+            lidar_pose: None,
+            vision: VisionPipeline::new(&cfg),
             arbiter: Arbiter::new(&cfg.arbiter),
-            safety: Safety::new(&cfg.safety),
+            safety: Safety::new(&cfg),
             state: StepState::default(),
             cfg,
         })
@@ -351,25 +379,34 @@ impl Controller {
         &self.cfg
     }
 
-    /// Forgets all history, as if just created.
+    /// Forgets all history, as if just created (buffers keep their capacity).
     pub fn reset(&mut self) {
+        self.set_lidar_pose(None);
+        self.lidar.reset();
         self.arbiter.reset();
         self.safety.reset();
         self.state = StepState::default();
     }
 
-    /// A copy of the whole state (serde-serialisable), for FMI get-state and replays.
+    /// A copy of the whole state (serde-serialisable), for FMI get-state and replays. The
+    /// pipelines' buffers are not state: they are rewritten by every scan and frame.
     pub fn snapshot(&self) -> ControllerState {
+        let mut step = self.state.clone();
+        step.planner_previous_rad = self.lidar.previous_direction_rad();
         ControllerState {
-            step: self.state.clone(),
+            step,
             arbiter: self.arbiter.state.clone(),
             safety: self.safety.state,
+            lidar_pose: self.lidar_pose,
         }
     }
 
     /// Restores a state taken with [`Controller::snapshot`] (from a controller of the same config).
     pub fn restore(&mut self, state: &ControllerState) {
+        self.set_lidar_pose(state.lidar_pose);
         self.state.clone_from(&state.step);
+        self.lidar
+            .set_previous_direction_rad(state.step.planner_previous_rad);
         self.arbiter.state.clone_from(&state.arbiter);
         self.safety.state = state.safety;
     }
@@ -390,48 +427,53 @@ impl Controller {
             .last_time_us
             .is_some_and(|last| inputs.time_us < last)
         {
-            // Time ran backwards: run nothing, change no state, stand still.
+            // Time ran backwards: run nothing, change no state but the command, stand still.
             faults.insert(InputFaults::TIME_BACKWARDS);
             self.write_stopped(out, faults);
             return;
         }
         let dt_s = match self.state.last_time_us {
-            Some(last) if inputs.time_us > last => (inputs.time_us - last) as f64 * 1e-6,
-            Some(_) => 0.0,
-            None => self.cfg.step.period_s,
+            Some(last) => (inputs.time_us - last) as f64 * 1e-6,
+            None => 0.0,
         };
         self.state.last_time_us = Some(inputs.time_us);
         self.state.steps = self.state.steps.wrapping_add(1);
 
+        // Eq. (14): dead-reckon the heading over the last period with the measured yaw rate
+        // θ_A of Eq. (13), or the rate we commanded when the robot reports none.
+        let odometry = inputs
+            .odometry
+            .filter(|o| o.v_mps.is_finite() && o.yaw_rate_radps.is_finite());
+        if inputs.odometry.is_some() && odometry.is_none() {
+            faults.insert(InputFaults::ODOMETRY_INVALID);
+        }
+        let yaw_rate = odometry.map_or(self.state.last_omega_radps, |o| o.yaw_rate_radps);
+        self.state.heading_rad = eq14_dead_reckoning(self.state.heading_rad, yaw_rate, dt_s);
+
         let mut malformed = false;
         if let Some(scan) = &inputs.scan {
-            if self.stamp_in_future(
+            if stamp_in_future(
                 inputs.time_us,
                 scan.scan.stamp_us,
                 self.cfg.safety.scan_timeout_s,
             ) {
                 faults.insert(InputFaults::STAMP_IN_FUTURE);
-            } else if self.process_scan(scan).is_err() {
+            } else if !self.process_scan(scan) {
                 faults.insert(InputFaults::SCAN_INVALID);
                 malformed = true;
             }
         }
         if let Some(frame) = &inputs.frame {
-            if self.stamp_in_future(
+            if stamp_in_future(
                 inputs.time_us,
                 frame.stamp_us,
                 self.cfg.safety.camera_timeout_s,
             ) {
                 faults.insert(InputFaults::STAMP_IN_FUTURE);
-            } else if self.process_frame(frame).is_err() {
+            } else if !self.process_frame(frame) {
                 faults.insert(InputFaults::CAMERA_INVALID);
                 malformed = true;
             }
-        }
-        if let Some(odo) = &inputs.odometry
-            && !(odo.v_mps.is_finite() && odo.yaw_rate_radps.is_finite())
-        {
-            faults.insert(InputFaults::ODOMETRY_INVALID);
         }
 
         let age = |stamp: Option<i64>| stamp.map(|s| (inputs.time_us - s).max(0) as f64 * 1e-6);
@@ -458,7 +500,7 @@ impl Controller {
             track_found: self.state.vision.track_found,
         });
         let decision = self.arbiter.decide(lidar.as_ref(), vision.as_ref());
-        let (v_cmd, w_cmd) = self.command(decision.mode, dt_s, inputs.odometry.as_ref());
+        let (v_cmd, w_cmd) = self.command(decision.mode, odometry.as_ref());
         let safe = self.safety.apply(&SafetyInput {
             decision,
             v_mps: v_cmd,
@@ -467,7 +509,11 @@ impl Controller {
             camera_age_s,
             nearest_ahead_m: self.state.lidar.nearest_ahead_m,
             input_fault: false,
-            dt_s,
+            dt_s: if self.state.steps == 1 {
+                self.cfg.step.period_s
+            } else {
+                dt_s
+            },
         });
         let (mode, reason) = if malformed && matches!(safe.mode, Mode::Stop) {
             // A stop that a malformed input caused or shares: report it as a fault.
@@ -475,6 +521,7 @@ impl Controller {
         } else {
             (safe.mode, safe.reason)
         };
+        self.state.last_omega_radps = safe.omega_radps;
         out.v_mps = safe.v_mps;
         out.omega_radps = safe.omega_radps;
         self.write_wheels(out);
@@ -498,53 +545,171 @@ impl Controller {
         };
     }
 
-    fn stamp_in_future(&self, now_us: i64, stamp_us: i64, timeout_s: f64) -> bool {
-        (stamp_us.saturating_sub(now_us)) as f64 * 1e-6 > timeout_s
-    }
-
-    /// Runs the LiDAR pipeline on a new scan and keeps its result.
-    fn process_scan(&mut self, scan: &ScanInput<'_>) -> Result<(), ()> {
-        let s = &scan.scan;
-        let ok = !s.ranges_m.is_empty()
-            && s.angle_min_rad.is_finite()
-            && s.angle_increment_rad.is_finite()
-            && s.angle_increment_rad > 0.0
-            && s.intensities.is_none_or(|i| i.len() == s.ranges_m.len())
-            && scan
-                .sensor_pose
-                .is_none_or(|p| p.x_m.is_finite() && p.y_m.is_finite() && p.yaw_rad.is_finite());
-        if !ok {
-            return Err(());
+    /// Rebuilds the LiDAR pipeline when the sensor pose changes (expected once at most: a pose
+    /// is a property of the robot). The VFH+ memory survives the rebuild.
+    fn set_lidar_pose(&mut self, pose: Option<SensorPose>) {
+        if pose == self.lidar_pose {
+            return;
         }
-        // Wiring point for `pipeline::lidar::LidarPipeline` (lands with the LiDAR half).
-        self.state.scan_stamp_us = Some(s.stamp_us);
-        Ok(())
+        let previous = self.lidar.previous_direction_rad();
+        let mut cfg = self.cfg.clone();
+        if let Some(p) = pose {
+            cfg.lidar.pose_x_m = p.x_m;
+            cfg.lidar.pose_y_m = p.y_m;
+            cfg.lidar.pose_yaw_rad = p.yaw_rad;
+        }
+        self.lidar = LidarPipeline::new(&cfg);
+        self.lidar.set_previous_direction_rad(previous);
+        self.lidar_pose = pose;
     }
 
-    /// Runs the vision pipeline on a new frame and keeps its result.
-    fn process_frame(&mut self, frame: &FrameView<'_>) -> Result<(), ()> {
-        frame.validate().map_err(|_| ())?;
-        // Wiring point for `pipeline::vision::VisionPipeline` (lands with the vision half).
-        self.state.frame_stamp_us = Some(frame.stamp_us);
-        Ok(())
+    /// Runs the LiDAR pipeline on a new scan and keeps its result; false if it was refused.
+    fn process_scan(&mut self, scan: &ScanInput<'_>) -> bool {
+        if let Some(p) = scan.sensor_pose {
+            if !(p.x_m.is_finite() && p.y_m.is_finite() && p.yaw_rad.is_finite()) {
+                return false;
+            }
+            // Identical to the config's calibrated pose: no need for a second pipeline.
+            let l = &self.cfg.lidar;
+            let same = p.x_m == l.pose_x_m && p.y_m == l.pose_y_m && p.yaw_rad == l.pose_yaw_rad;
+            self.set_lidar_pose(if same { None } else { Some(p) });
+        } else {
+            self.set_lidar_pose(None);
+        }
+        let heading = self.state.heading_rad;
+        // The planner's target: the guide track's direction when we know it (§3.3.1 plans
+        // "according to the distribution of obstacles ... on the guiding track"), else ahead.
+        let target_rad = self
+            .state
+            .track_angle_odom_rad
+            .map_or(0.0, |b| wrap_angle_rad(b - heading));
+        let req = PlannerRequest {
+            target_rad,
+            rotation_since_last_rad: wrap_angle_rad(heading - self.state.heading_at_scan_rad),
+        };
+        let Ok(o) = self.lidar.process(&scan.scan, &req) else {
+            return false;
+        };
+        let st = &mut self.state;
+        st.scan_stamp_us = Some(scan.scan.stamp_us);
+        st.heading_at_scan_rad = heading;
+        st.lidar = LidarSummaryState {
+            nearest_ahead_m: o.nearest_ahead_m,
+            direction_rad: o.direction_rad,
+            speed_mps: o.speed_mps,
+        };
+        st.obstacles.clear();
+        st.obstacles
+            .extend(o.obstacles.iter().map(|b| ObstacleReport {
+                x_m: b.center.x,
+                y_m: b.center.y,
+                danger_radius_m: b.danger_radius_m,
+                diameter_m: b.diameter_m,
+                point_count: u32::try_from(b.point_count).unwrap_or(u32::MAX),
+            }));
+        st.intervals.clear();
+        st.intervals
+            .extend(o.intervals.iter().map(|i| IntervalReport {
+                start_rad: i.start_rad,
+                end_rad: i.end_rad,
+            }));
+        true
     }
 
-    /// The command before the safety layer for the arbiter's mode.
-    fn command(&mut self, mode: Mode, _dt_s: f64, _odo: Option<&Odometry>) -> (f64, f64) {
+    /// Runs the vision pipeline on a new frame and keeps its result; false if it was refused.
+    fn process_frame(&mut self, frame: &FrameView<'_>) -> bool {
+        let Ok(o) = self.vision.process(frame) else {
+            return false;
+        };
+        let st = &mut self.state;
+        st.frame_stamp_us = Some(frame.stamp_us);
+        st.vision = VisionDiagnostics {
+            valid: true,
+            track_found: o.track_found,
+            geometry_valid: o.geometry_valid,
+            hue_threshold: o.hue_threshold,
+            track_pixels: o.track_pixels,
+            pc_left: o.pc_left,
+            pc_right: o.pc_right,
+            v_vis_mps: o.v_vis,
+            theta_vis_deg: o.theta_vis_deg,
+            lateral_offset_m: o.lateral_offset_m,
+            track_angle_rad: o.track_angle_rad,
+        };
+        if o.track_found && o.geometry_valid {
+            st.track_angle_odom_rad = Some(wrap_angle_rad(st.heading_rad + o.track_angle_rad));
+            st.track_offset_m = o.lateral_offset_m;
+        } else if !o.track_found {
+            st.track_angle_odom_rad = None;
+        }
+        true
+    }
+
+    /// The command (v, ω) before the safety layer for the arbiter's mode.
+    ///
+    /// Track (α_rows = 1): Eq. (18) first branch gives the next heading from β_rows and τ_rows
+    /// of the newest frame; ω turns the robot there in one step period (the paper's reading of
+    /// "θ_{v,k+1}"), v is the fuzzy controller's v (Eq. 29). Without ground geometry (no camera
+    /// model fit) the fuzzy angle θ (Table 3) steers instead. Avoid (α_rows = 0): Eq. (14) with
+    /// the yaw rate that turns the robot to the planner's direction in one period, at the
+    /// planner's speed. Both are then limited by the safety layer.
+    fn command(&self, mode: Mode, odometry: Option<&Odometry>) -> (f64, f64) {
+        let st = &self.state;
+        let period = self.cfg.step.period_s;
         match mode {
-            Mode::Track | Mode::Avoid | Mode::Stop | Mode::Fault => (0.0, 0.0),
+            Mode::Track => {
+                let v_vis = if st.vision.track_found {
+                    st.vision.v_vis_mps
+                } else {
+                    0.0
+                };
+                let turn = match st.track_angle_odom_rad {
+                    Some(beta) => {
+                        let u = HeadingInput {
+                            v_mps: odometry.map_or(self.safety.state.last_v_mps, |o| o.v_mps),
+                            yaw_rate_rad_s: odometry
+                                .map_or(st.last_omega_radps, |o| o.yaw_rate_radps),
+                            tau_rows_m: st.track_offset_m,
+                            tracking: true,
+                        };
+                        let next = eq18_next_heading(
+                            st.heading_rad,
+                            beta,
+                            &u,
+                            self.cfg.control.lookahead_m,
+                            period,
+                        );
+                        wrap_angle_rad(next - st.heading_rad)
+                    }
+                    None if st.vision.track_found => (st.vision.theta_vis_deg - 90.0).to_radians(),
+                    None => 0.0,
+                };
+                (v_vis, turn / period)
+            }
+            Mode::Avoid => {
+                let Some(d) = st.lidar.direction_rad else {
+                    return (0.0, 0.0);
+                };
+                // The direction was planned in the robot frame of the scan; turn it into ours.
+                let turn = wrap_angle_rad(d - (st.heading_rad - st.heading_at_scan_rad));
+                (st.lidar.speed_mps, turn / period)
+            }
+            Mode::Stop | Mode::Fault => (0.0, 0.0),
         }
     }
 
     fn write_wheels(&self, out: &mut Outputs) {
-        out.wheel_left_radps = 0.0;
-        out.wheel_right_radps = 0.0;
-        out.wheel_left_rpm = 0.0;
-        out.wheel_right_rpm = 0.0;
+        let c = &self.cfg.control;
+        let w = wheel_speeds(out.v_mps, out.omega_radps, c.wheel_radius_m, c.track_m);
+        out.wheel_left_radps = w.left_rad_s;
+        out.wheel_right_radps = w.right_rad_s;
+        out.wheel_left_rpm = w.left_rpm;
+        out.wheel_right_rpm = w.right_rpm;
     }
 
     fn write_stopped(&mut self, out: &mut Outputs, faults: InputFaults) {
         self.safety.reset();
+        self.state.last_omega_radps = 0.0;
         out.v_mps = 0.0;
         out.omega_radps = 0.0;
         self.write_wheels(out);
@@ -557,4 +722,9 @@ impl Controller {
         out.intervals.clear();
         out.vision = VisionDiagnostics::default();
     }
+}
+
+/// True when a sensor stamp lies further ahead of the step time than the sensor's timeout.
+fn stamp_in_future(now_us: i64, stamp_us: i64, timeout_s: f64) -> bool {
+    (stamp_us.saturating_sub(now_us)) as f64 * 1e-6 > timeout_s
 }

@@ -12,9 +12,8 @@ fn unknown_key_in_a_section_is_named_with_the_keys_it_may_be() {
     assert_eq!(
         err("[safety]\nstop_distance_m = 0.3\nstop_distanse_m = 0.2\n"),
         "config: TOML parse error at line 3, column 1\n  |\n3 | stop_distanse_m = 0.2\n  | \
-         ^^^^^^^^^^^^^^^\nunknown field `stop_distanse_m`, expected one of `max_speed_mps`, \
-         `max_accel_mps2`, `max_yaw_rate_radps`, `stop_distance_m`, `scan_timeout_s`, \
-         `camera_timeout_s`\n"
+         ^^^^^^^^^^^^^^^\nunknown field `stop_distanse_m`, expected one of `max_accel_mps2`, \
+         `stop_distance_m`, `scan_timeout_s`, `camera_timeout_s`\n"
     );
 }
 

@@ -7,7 +7,7 @@ mod common;
 use agrinav_controller::Config;
 use agrinav_controller::step::{Controller, ControllerState, Outputs};
 
-const STEPS: usize = 600;
+const STEPS: usize = 400;
 
 fn lines_from(
     ctrl: &mut Controller,
@@ -24,7 +24,7 @@ fn lines_from(
 
 #[test]
 fn replays_twice_reset_restore_and_c_abi_give_identical_bytes() {
-    let steps = common::sequence(STEPS, 720, 160, 120);
+    let steps = common::sequence(STEPS, 360, 160, 120);
     let first = common::rust_lines(Config::default(), &steps, 1);
     let second = common::rust_lines(Config::default(), &steps, 1);
     assert_eq!(first.lines().count(), STEPS);

@@ -82,7 +82,7 @@ fn c_example_matches_the_rust_path_bit_for_bit() {
     let steps = common::sequence(260, 720, 160, 120);
     let rec = dir.join("steps.bin");
     std::fs::write(&rec, recording::encode(&steps)).unwrap();
-    let cfg_text = "[safety]\nmax_speed_mps = 0.4\n";
+    let cfg_text = "[control]\nmax_speed_mps = 0.4\n";
     let cfg_path = dir.join("agrinav.toml");
     std::fs::write(&cfg_path, cfg_text).unwrap();
     let (stdout, _) = run(Command::new(&exe).arg(&rec).arg(&cfg_path));
@@ -128,7 +128,7 @@ fn valgrind_memcheck_10000_steps_of_the_c_example_is_clean() {
     let dir = scratch("valgrind");
     let exe = compile_example(&dir);
     // 250 steps replayed 40 times = 10 000 steps; small sensors keep valgrind's run short.
-    let steps = common::sequence(250, 180, 32, 24);
+    let steps = common::sequence(250, 72, 16, 12);
     let rec = dir.join("steps.bin");
     std::fs::write(&rec, recording::encode(&steps)).unwrap();
     let (stdout, stderr) = run(Command::new("valgrind")

@@ -9,24 +9,27 @@
 //! 3. an obstacle inside `safety.stop_distance_m` in the direction of travel (commanded v > 0);
 //! 4. the arbiter found nobody able to steer (camera stale and LiDAR has no passable direction).
 //!
-//! Stops are immediate (v = ω = 0). Otherwise the command is clamped to the speed and yaw-rate
-//! limits, then the change of v from the previous output is limited to `max_accel_mps2 · Δt`.
+//! Stops are immediate (v = ω = 0). Otherwise the command is clamped to the robot's speed and
+//! yaw-rate limits (`control.max_speed_mps`, `control.max_yaw_rate_rps`: one limit, one place),
+//! then the change of v from the previous output is limited to `safety.max_accel_mps2 · Δt`.
+//!
+//! `stop_distance_m` is measured like the planner's Eq. (12) threshold `planner.threshold_m`: to
+//! the obstacle *inflated* by half the robot width and the planner's margin, along the forward
+//! corridor (`LidarOutcome::nearest_ahead_m`).
 
 use super::arbiter::{Decision, Mode, Reason};
-use crate::config::{ConfigError, Validate, require_positive};
+use crate::config::{Config, ConfigError, Validate, require_positive};
 use serde::{Deserialize, Serialize};
 
 /// Safety parameters (`[safety]`). The paper gives only the 20 cm threshold; the rest are ours.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SafetyConfig {
-    /// Largest forward speed commanded (m/s).
-    pub max_speed_mps: f64,
-    /// Largest change of forward speed per second (m/s²).
+    /// Largest change of forward speed per second (m/s²). Default 0.5: 0.4 s from rest to the
+    /// 0.21 m/s cruise speed, gentle on a three-wheeled chassis.
     pub max_accel_mps2: f64,
-    /// Largest yaw rate commanded (rad/s).
-    pub max_yaw_rate_radps: f64,
-    /// Stop when an obstacle is this close ahead while driving forward (m); the paper's T = 0.20 m.
+    /// Stop when an inflated obstacle is this close ahead while driving forward (m); the paper's
+    /// T = 0.20 m (§3.3.1).
     pub stop_distance_m: f64,
     /// A scan older than this (s, from its stamp to the step time) is stale: stop.
     pub scan_timeout_s: f64,
@@ -37,9 +40,7 @@ pub struct SafetyConfig {
 impl Default for SafetyConfig {
     fn default() -> Self {
         SafetyConfig {
-            max_speed_mps: 0.5,
             max_accel_mps2: 0.5,
-            max_yaw_rate_radps: 1.0,
             stop_distance_m: 0.20,
             scan_timeout_s: 0.3,
             camera_timeout_s: 0.5,
@@ -49,12 +50,7 @@ impl Default for SafetyConfig {
 
 impl Validate for SafetyConfig {
     fn validate(&self, prefix: &str) -> Result<(), ConfigError> {
-        require_positive(&format!("{prefix}.max_speed_mps"), self.max_speed_mps)?;
         require_positive(&format!("{prefix}.max_accel_mps2"), self.max_accel_mps2)?;
-        require_positive(
-            &format!("{prefix}.max_yaw_rate_radps"),
-            self.max_yaw_rate_radps,
-        )?;
         require_positive(&format!("{prefix}.stop_distance_m"), self.stop_distance_m)?;
         require_positive(&format!("{prefix}.scan_timeout_s"), self.scan_timeout_s)?;
         require_positive(&format!("{prefix}.camera_timeout_s"), self.camera_timeout_s)?;
@@ -90,11 +86,11 @@ impl SafetyFlags {
     pub const STOP_NO_DIRECTION: SafetyFlags = SafetyFlags(1 << 3);
     /// Stopped: an input fault this step.
     pub const STOP_INPUT_FAULT: SafetyFlags = SafetyFlags(1 << 4);
-    /// The forward speed was clamped to `max_speed_mps`.
+    /// The forward speed was clamped to `control.max_speed_mps`.
     pub const SPEED_LIMITED: SafetyFlags = SafetyFlags(1 << 5);
     /// The change of forward speed was clamped to `max_accel_mps2`.
     pub const ACCEL_LIMITED: SafetyFlags = SafetyFlags(1 << 6);
-    /// The yaw rate was clamped to `max_yaw_rate_radps`.
+    /// The yaw rate was clamped to `control.max_yaw_rate_rps`.
     pub const YAW_RATE_LIMITED: SafetyFlags = SafetyFlags(1 << 7);
 
     /// No flag set.
@@ -158,15 +154,19 @@ pub struct SafetyState {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Safety {
     cfg: SafetyConfig,
+    max_speed_mps: f64,
+    max_yaw_rate_radps: f64,
     /// Between-step memory.
     pub state: SafetyState,
 }
 
 impl Safety {
-    /// A new safety layer, robot at rest.
-    pub fn new(cfg: &SafetyConfig) -> Self {
+    /// A new safety layer for `cfg.safety` and the robot limits of `cfg.control`, robot at rest.
+    pub fn new(cfg: &Config) -> Self {
         Safety {
-            cfg: cfg.clone(),
+            cfg: cfg.safety.clone(),
+            max_speed_mps: cfg.control.max_speed_mps,
+            max_yaw_rate_radps: cfg.control.max_yaw_rate_rps,
             state: SafetyState::default(),
         }
     }
@@ -241,8 +241,8 @@ impl Safety {
             };
         }
         let mut v = v_finite;
-        if v.abs() > cfg.max_speed_mps {
-            v = v.clamp(-cfg.max_speed_mps, cfg.max_speed_mps);
+        if v.abs() > self.max_speed_mps {
+            v = v.clamp(-self.max_speed_mps, self.max_speed_mps);
             flags.insert(SafetyFlags::SPEED_LIMITED);
         }
         let max_dv = cfg.max_accel_mps2 * inp.dt_s.max(0.0);
@@ -252,8 +252,8 @@ impl Safety {
             flags.insert(SafetyFlags::ACCEL_LIMITED);
         }
         let mut w = w_finite;
-        if w.abs() > cfg.max_yaw_rate_radps {
-            w = w.clamp(-cfg.max_yaw_rate_radps, cfg.max_yaw_rate_radps);
+        if w.abs() > self.max_yaw_rate_radps {
+            w = w.clamp(-self.max_yaw_rate_radps, self.max_yaw_rate_radps);
             flags.insert(SafetyFlags::YAW_RATE_LIMITED);
         }
         self.state.last_v_mps = v;
@@ -289,9 +289,16 @@ mod tests {
         }
     }
 
+    fn limited() -> Config {
+        let mut cfg = Config::default();
+        cfg.control.max_speed_mps = 0.5;
+        cfg.control.max_yaw_rate_rps = 1.0;
+        cfg
+    }
+
     #[test]
     fn speed_accel_and_yaw_rate_limits_clamp_and_report() {
-        let mut s = Safety::new(&SafetyConfig::default());
+        let mut s = Safety::new(&limited());
         // from rest, 0.5 m/s² · 0.1 s = 0.05 m/s per step
         let o = s.apply(&input(2.0, -3.0));
         assert_eq!(o.v_mps, 0.05);
@@ -304,7 +311,7 @@ mod tests {
         for _ in 0..30 {
             v = s.apply(&input(2.0, 0.0)).v_mps;
         }
-        assert_eq!(v, 0.5, "reaches and holds max_speed_mps");
+        assert_eq!(v, 0.5, "reaches and holds control.max_speed_mps");
         let o = s.apply(&input(0.3, 0.2));
         assert_eq!(o.v_mps, 0.45, "deceleration is limited too");
         assert_eq!(o.flags, SafetyFlags::ACCEL_LIMITED);
@@ -312,7 +319,7 @@ mod tests {
 
     #[test]
     fn obstacle_inside_stop_distance_stops_only_when_driving_towards_it() {
-        let mut s = Safety::new(&SafetyConfig::default());
+        let mut s = Safety::new(&Config::default());
         let mut i = input(0.04, 0.3);
         i.nearest_ahead_m = Some(0.2);
         let o = s.apply(&i);
@@ -333,7 +340,7 @@ mod tests {
     #[test]
     fn stale_scan_stops_even_with_a_good_camera() {
         let cfg = SafetyConfig::default();
-        let mut s = Safety::new(&cfg);
+        let mut s = Safety::new(&Config::default());
         let mut i = input(0.05, 0.0);
         i.scan_age_s = Some(cfg.scan_timeout_s);
         assert_eq!(s.apply(&i).mode, Mode::Track, "at the timeout still fresh");
@@ -355,7 +362,7 @@ mod tests {
 
     #[test]
     fn arbiter_stop_and_input_fault_are_reported() {
-        let mut s = Safety::new(&SafetyConfig::default());
+        let mut s = Safety::new(&Config::default());
         let mut i = input(0.1, 0.0);
         i.decision = Decision {
             mode: Mode::Stop,
@@ -376,7 +383,7 @@ mod tests {
 
     #[test]
     fn non_finite_commands_never_leave_the_layer() {
-        let mut s = Safety::new(&SafetyConfig::default());
+        let mut s = Safety::new(&Config::default());
         let o = s.apply(&input(f64::NAN, f64::INFINITY));
         assert_eq!((o.v_mps, o.omega_radps), (0.0, 0.0));
     }

@@ -239,6 +239,17 @@ impl LidarPipeline {
         self.planner.reset();
     }
 
+    /// The state this pipeline carries from scan to scan (the VFH+ previous direction), for the
+    /// step controller's snapshot/restore.
+    pub fn previous_direction_rad(&self) -> Option<f64> {
+        self.planner.previous_direction_rad()
+    }
+
+    /// Restores the state read with [`LidarPipeline::previous_direction_rad`].
+    pub fn set_previous_direction_rad(&mut self, previous_rad: Option<f64>) {
+        self.planner.set_previous_direction_rad(previous_rad);
+    }
+
     /// Runs the whole LiDAR pipeline on one scan.
     pub fn process(
         &mut self,

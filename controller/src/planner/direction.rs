@@ -90,6 +90,17 @@ impl Planner {
         self.previous_rad = None;
     }
 
+    /// The remembered previous direction (rad, robot frame of the last plan): the planner's only
+    /// state between scans, exposed so the step controller can save and restore it.
+    pub fn previous_direction_rad(&self) -> Option<Real> {
+        self.previous_rad
+    }
+
+    /// Restores a direction saved with [`Planner::previous_direction_rad`].
+    pub fn set_previous_direction_rad(&mut self, previous_rad: Option<Real>) {
+        self.previous_rad = previous_rad;
+    }
+
     /// Plans on `hist` (built from `obstacles`): passable intervals, the direction nearest in VFH+
     /// cost to `target_rad` among those within ±`dynamic_constraint_deg` (or, if none is, the best
     /// of all with a turn on the spot), and the speed. `rotation_since_last_rad` (robot yaw change
