@@ -89,3 +89,23 @@ fn default_document_round_trips() {
     assert!(text.contains("period_s = 0.1"), "{text}");
     assert!(text.contains("stop_distance_m = 0.2"), "{text}");
 }
+
+#[test]
+fn negative_widths_name_the_field() {
+    assert_eq!(
+        err("[control]\nrobot_width_m = -0.45\n"),
+        "config: `control.robot_width_m` must be finite and > 0, got -0.45"
+    );
+    assert_eq!(
+        err("[vision]\ntrack_width_m = -0.35\n"),
+        "config: `vision.track_width_m` must be finite and > 0, got -0.35"
+    );
+}
+
+#[test]
+fn mean_window_larger_than_the_frame_names_the_field() {
+    assert_eq!(
+        err("[vision]\nmean_window_px = 101\n[vision.camera]\nwidth_px = 160\nheight_px = 90\n"),
+        "config: `vision.mean_window_px` must fit in the 160x90 px camera frame, got 101"
+    );
+}

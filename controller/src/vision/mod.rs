@@ -301,6 +301,15 @@ impl Validate for VisionConfig {
                 format!("must be odd and <= 255, got {w}"),
             ));
         }
+        if let PxSetting::Px(w) = self.mean_window_px {
+            let (cw, ch) = (self.camera.width_px, self.camera.height_px);
+            if w > cw.min(ch) {
+                return Err(ConfigError::invalid(
+                    f("mean_window_px"),
+                    format!("must fit in the {cw}x{ch} px camera frame, got {w}"),
+                ));
+            }
+        }
         if let PxSetting::Px(r) = self.diamond_radius_px
             && r > 4096
         {
