@@ -262,7 +262,7 @@ def test_ctypes_replay_matches_rust_bit_for_bit(tmp_path):
     modes = {int(l.split()[1].split("=")[1]) for l in lines}
     faults = {l.split()[3] for l in lines}
     assert len(faults) > 1, faults
-    assert modes, modes
+    assert {0, 1} <= modes, modes  # track following and LiDAR avoidance both happen
 
 
 def test_ctypes_sees_status_codes_and_config_errors():
