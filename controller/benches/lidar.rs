@@ -5,6 +5,10 @@
 //!   and the d_c quantile alone (grid search vs sorting all pairs), in the same run.
 //!
 //! Run: `cargo bench -p agrinav-controller --bench lidar`
+//!
+//! Times are the benchmark thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), not wall time: the
+//! project machine is shared by several engineers' builds, and CPU time is what "on one core"
+//! means whatever else runs.
 
 use agrinav_controller::Config;
 use agrinav_controller::cluster::reference::{cutoff_brute_force, dpc_brute_force};
@@ -12,11 +16,65 @@ use agrinav_controller::cluster::{ClusterConfig, DensityPeaks};
 use agrinav_controller::lidar::synthetic::{clustered_points, scan_circles, six_tubes, tree_rows};
 use agrinav_controller::math::Point2;
 use agrinav_controller::pipeline::lidar::{LidarPipeline, PlannerRequest};
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 
-fn pipeline(c: &mut Criterion) {
+/// Thread CPU time as a criterion measurement.
+struct ThreadCpu;
+
+/// Formats nanoseconds with a unit that suits the typical value.
+struct NsFormatter;
+
+impl ValueFormatter for NsFormatter {
+    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = match typical {
+            t if t < 1e3 => (1.0, "ns"),
+            t if t < 1e6 => (1e-3, "µs"),
+            t if t < 1e9 => (1e-6, "ms"),
+            _ => (1e-9, "s"),
+        };
+        values.iter_mut().for_each(|v| *v *= factor);
+        unit
+    }
+    fn scale_throughputs(
+        &self,
+        _typical: f64,
+        _t: &Throughput,
+        _values: &mut [f64],
+    ) -> &'static str {
+        "ns"
+    }
+    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+impl Measurement for ThreadCpu {
+    type Intermediate = cpu_time::ThreadTime;
+    type Value = Duration;
+    fn start(&self) -> Self::Intermediate {
+        cpu_time::ThreadTime::now()
+    }
+    fn end(&self, i: Self::Intermediate) -> Self::Value {
+        i.elapsed()
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &NsFormatter
+    }
+}
+
+fn pipeline(c: &mut Criterion<ThreadCpu>) {
     let mut world = six_tubes();
     world.extend(tree_rows());
     let scan = scan_circles(Point2::origin(), 0.0, &world, 3200, 0.003, 0.002, 11);
@@ -37,7 +95,7 @@ fn pipeline(c: &mut Criterion) {
     });
 }
 
-fn dpc(c: &mut Criterion) {
+fn dpc(c: &mut Criterion<ThreadCpu>) {
     let cfg = ClusterConfig::default();
     let mut g = c.benchmark_group("dpc");
     g.sample_size(10);
@@ -78,5 +136,9 @@ fn dpc(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, pipeline, dpc);
+criterion_group! {
+    name = benches;
+    config = Criterion::default().with_measurement(ThreadCpu);
+    targets = pipeline, dpc
+}
 criterion_main!(benches);

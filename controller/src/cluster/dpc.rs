@@ -159,15 +159,23 @@ impl DensityPeaks {
         rho.resize(n, 0);
         if dc > 0.0 {
             self.grid.build(points, dc.max(min_cell));
-            for (i, p) in points.iter().enumerate() {
-                let mut c = 0u32;
-                self.grid.for_each_near(p, |j| {
-                    if j as usize != i && dist(p, &points[j as usize]) < dc {
-                        c += 1;
+            let g = &self.grid;
+            let sp = g.sorted_points();
+            for c in 0..g.cell_count() {
+                let spans = g.neighbour_spans(c);
+                let (s0, e0) = g.cell_span(c);
+                for a in s0..e0 {
+                    let p = &sp[a];
+                    let mut cnt = 0u32;
+                    for &(lo, hi) in &spans {
+                        for (b, q) in sp[lo..hi].iter().enumerate() {
+                            if lo + b != a && dist(p, q) < dc {
+                                cnt += 1;
+                            }
+                        }
                     }
-                    true
-                });
-                rho[i] = c;
+                    rho[g.id(a) as usize] = cnt;
+                }
             }
         }
         density_order(&self.result.rho, &mut self.result.order);
@@ -191,19 +199,53 @@ impl DensityPeaks {
         let mut tiers_built = 0usize;
         let mut pending = std::mem::take(&mut self.pending);
         pending.clear();
-        pending.extend(self.result.order.iter().skip(1));
-        if n > SMALL {
+        if n <= SMALL || dc <= 0.0 {
+            pending.extend(self.result.order.iter().skip(1));
+        } else {
+            // Tier 0 on the ρ grid (cells of side d_c), swept cell by cell.
+            let g = &self.grid;
+            let sp = g.sorted_points();
+            let res = &mut self.result;
+            for c in 0..g.cell_count() {
+                let spans = g.neighbour_spans(c);
+                let (s0, e0) = g.cell_span(c);
+                for a in s0..e0 {
+                    let i = g.id(a) as usize;
+                    let my = self.pos[i];
+                    if my == 0 {
+                        continue;
+                    }
+                    let p = &sp[a];
+                    let mut best: Option<(Real, u32)> = None;
+                    for &(lo, hi) in &spans {
+                        for (b, q) in sp[lo..hi].iter().enumerate() {
+                            let pj = self.pos[g.id(lo + b) as usize];
+                            if pj < my {
+                                let d = dist(p, q);
+                                if d <= tier_cell && best.is_none_or(|bb| (d, pj) < bb) {
+                                    best = Some((d, pj));
+                                }
+                            }
+                        }
+                    }
+                    match best {
+                        Some((d, pj)) => {
+                            res.delta_m[i] = d;
+                            res.parent[i] = Some(res.order[pj as usize]);
+                        }
+                        None => pending.push(i as u32),
+                    }
+                }
+            }
+            tier_cell *= 4.0;
+        }
+        if n > SMALL && !pending.is_empty() {
             loop {
                 if tiers_built == self.tiers.len() {
                     self.tiers.push(CellGrid::default());
                 }
-                let grid = if tiers_built == 0 && dc > 0.0 && self.grid.cell() == tier_cell {
-                    // The ρ grid already has this cell size.
-                    &self.grid
-                } else {
-                    self.tiers[tiers_built].build(points, tier_cell);
-                    &self.tiers[tiers_built]
-                };
+                self.tiers[tiers_built].build(points, tier_cell);
+                let grid = &self.tiers[tiers_built];
                 tiers_built += 1;
                 let last = tier_cell >= extent;
                 let pos = &self.pos;
@@ -315,17 +357,23 @@ impl DensityPeaks {
             if self.grid.cell() != r.max(min_cell) {
                 self.grid.build(points, r.max(min_cell));
             }
-            for (i, p) in points.iter().enumerate() {
-                let pairs = &mut self.pairs;
-                self.grid.for_each_near(p, |j| {
-                    if (j as usize) > i {
-                        let d = dist(p, &points[j as usize]);
-                        if d <= r {
-                            pairs.push(d);
+            let g = &self.grid;
+            let sp = g.sorted_points();
+            for c in 0..g.cell_count() {
+                let spans = g.neighbour_spans(c);
+                let (s0, e0) = g.cell_span(c);
+                for a in s0..e0 {
+                    let p = &sp[a];
+                    for &(lo, hi) in &spans {
+                        // Each unordered pair once: the partner later in entry order.
+                        for q in &sp[lo.max(a + 1)..hi.max(a + 1)] {
+                            let d = dist(p, q);
+                            if d <= r {
+                                self.pairs.push(d);
+                            }
                         }
                     }
-                    true
-                });
+                }
             }
         }
         if self.pairs.len() <= k {
@@ -340,17 +388,25 @@ impl DensityPeaks {
     /// Number of unordered pairs with `d ≤ r`, stopping once it exceeds `cap`.
     fn count_within(&mut self, points: &[Point2], r: Real, cap: usize, min_cell: Real) -> usize {
         self.grid.build(points, r.max(min_cell));
+        let g = &self.grid;
+        let sp = g.sorted_points();
         let mut ordered = 0usize;
         let limit = 2 * cap + 2;
-        for (i, p) in points.iter().enumerate() {
-            let go_on = self.grid.for_each_near(p, |j| {
-                if j as usize != i && dist(p, &points[j as usize]) <= r {
-                    ordered += 1;
+        for c in 0..g.cell_count() {
+            let spans = g.neighbour_spans(c);
+            let (s0, e0) = g.cell_span(c);
+            for a in s0..e0 {
+                let p = &sp[a];
+                for &(lo, hi) in &spans {
+                    for (b, q) in sp[lo..hi].iter().enumerate() {
+                        if lo + b != a && dist(p, q) <= r {
+                            ordered += 1;
+                        }
+                    }
                 }
-                ordered <= limit
-            });
-            if !go_on {
-                break;
+                if ordered > limit {
+                    return ordered / 2;
+                }
             }
         }
         ordered / 2

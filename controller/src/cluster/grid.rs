@@ -15,6 +15,8 @@ pub struct CellGrid {
     entries: Vec<(u64, u32)>,
     /// (cell key, first entry, end entry), sorted.
     cells: Vec<(u64, u32, u32)>,
+    /// The points in entry order (for cache-friendly sweeps).
+    sorted: Vec<Point2>,
 }
 
 /// The distance every clustering stage uses: `sqrt(dx² + dy²)` (symmetric bit for bit).
@@ -57,6 +59,9 @@ impl CellGrid {
             self.entries.push((key(r, c), i as u32));
         }
         self.entries.sort_unstable();
+        self.sorted.clear();
+        self.sorted
+            .extend(self.entries.iter().map(|&(_, i)| points[i as usize]));
         self.cells.clear();
         let mut start = 0usize;
         for k in 1..=self.entries.len() {
@@ -66,6 +71,44 @@ impl CellGrid {
                 start = k;
             }
         }
+    }
+
+    /// Number of non-empty cells.
+    pub fn cell_count(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Entries `[start, end)` of cell `c`.
+    pub fn cell_span(&self, c: usize) -> (usize, usize) {
+        (self.cells[c].1 as usize, self.cells[c].2 as usize)
+    }
+
+    /// The points in entry order; entry `e` is point `id(e)`.
+    pub fn sorted_points(&self) -> &[Point2] {
+        &self.sorted
+    }
+
+    /// Original index of entry `e`.
+    #[inline]
+    pub fn id(&self, e: usize) -> u32 {
+        self.entries[e].1
+    }
+
+    /// The 3×3 neighbourhood of cell `c` as three entry spans, one per row: within a row the
+    /// cells of columns `col−1 ..= col+1` are adjacent in the sorted entries.
+    pub fn neighbour_spans(&self, c: usize) -> [(usize, usize); 3] {
+        let k = self.cells[c].0;
+        let (row, col) = (k >> 32, k & 0xFFFF_FFFF);
+        let mut out = [(0, 0); 3];
+        for (slot, r) in out.iter_mut().zip([row - 1, row, row + 1]) {
+            let (lo, hi) = (key(r, col - 1), key(r, col + 1));
+            let a = self.cells.partition_point(|&(k, _, _)| k < lo);
+            let b = self.cells.partition_point(|&(k, _, _)| k <= hi);
+            if a < b {
+                *slot = (self.cells[a].1 as usize, self.cells[b - 1].2 as usize);
+            }
+        }
+        out
     }
 
     /// Row and column of `p`, offset by 1 (NaN and out-of-range inputs clamp, never panic).
