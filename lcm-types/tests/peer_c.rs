@@ -99,7 +99,8 @@ fn reencode(c_name: &str, bytes: &[u8]) -> Vec<u8> {
 
 #[test]
 fn lcm_gen_c_encodes_the_samples_exactly_as_we_do() {
-    for (c_name, ours, _) in common::samples() {
+    for (dotted, ours, _) in common::samples() {
+        let c_name = &common::c_name(dotted);
         let theirs = common::run_ok(Command::new(common::c_driver()).args(["sample", c_name]));
         assert_eq!(hex(&theirs), hex(&ours), "{c_name}: lcm-gen C vs ours");
     }
@@ -107,7 +108,8 @@ fn lcm_gen_c_encodes_the_samples_exactly_as_we_do() {
 
 #[test]
 fn lcm_gen_c_decodes_ours_and_we_decode_theirs() {
-    for (c_name, ours, redo) in common::samples() {
+    for (dotted, ours, redo) in common::samples() {
+        let c_name = &common::c_name(dotted);
         // Ours -> lcm-gen's decoder -> lcm-gen's encoder: unchanged.
         assert_eq!(
             hex(&reencode(c_name, &ours)),

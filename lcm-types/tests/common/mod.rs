@@ -291,8 +291,13 @@ pub fn point() -> lcmtest::inner::point_t {
     }
 }
 
-/// Every sample: (C type name, our encoding, a decoder back to a re-encoding for comparison).
+/// Every sample: (LCM name, our encoding, our decode-then-re-encode of given bytes).
 pub type Sample = (&'static str, Vec<u8>, fn(&[u8]) -> Result<Vec<u8>, String>);
+
+/// lcm-gen's C name of a dotted LCM type name.
+pub fn c_name(dotted: &str) -> String {
+    dotted.replace('.', "_")
+}
 
 fn redo<T: agrinav_lcm_types::lcm::LcmType>(b: &[u8]) -> Result<Vec<u8>, String> {
     let v = T::decode(b).map_err(|e| e.to_string())?;
@@ -306,39 +311,47 @@ pub fn samples() -> Vec<Sample> {
     }
     vec![
         (
-            "bot_core_planar_lidar_t",
+            <bot_core::planar_lidar_t>::LCM_NAME,
             enc(&planar_lidar()),
             redo::<bot_core::planar_lidar_t>,
         ),
-        ("bot_core_image_t", enc(&image()), redo::<bot_core::image_t>),
         (
-            "agrinav_drive_command_t",
+            <bot_core::image_t>::LCM_NAME,
+            enc(&image()),
+            redo::<bot_core::image_t>,
+        ),
+        (
+            <agrinav::drive_command_t>::LCM_NAME,
             enc(&drive_command()),
             redo::<agrinav::drive_command_t>,
         ),
         (
-            "agrinav_status_t",
+            <agrinav::status_t>::LCM_NAME,
             enc(&status()),
             redo::<agrinav::status_t>,
         ),
         (
-            "agrinav_obstacle_list_t",
+            <agrinav::obstacle_list_t>::LCM_NAME,
             enc(&obstacle_list()),
             redo::<agrinav::obstacle_list_t>,
         ),
         (
-            "lcmtest_primitives_t",
+            <lcmtest::primitives_t>::LCM_NAME,
             enc(&primitives()),
             redo::<lcmtest::primitives_t>,
         ),
         (
-            "lcmtest_arrays_t",
+            <lcmtest::arrays_t>::LCM_NAME,
             enc(&arrays()),
             redo::<lcmtest::arrays_t>,
         ),
-        ("lcmtest_tree_t", enc(&tree()), redo::<lcmtest::tree_t>),
         (
-            "lcmtest_inner_point_t",
+            <lcmtest::tree_t>::LCM_NAME,
+            enc(&tree()),
+            redo::<lcmtest::tree_t>,
+        ),
+        (
+            <lcmtest::inner::point_t>::LCM_NAME,
             enc(&point()),
             redo::<lcmtest::inner::point_t>,
         ),
