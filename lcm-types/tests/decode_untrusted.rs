@@ -199,7 +199,10 @@ fn encode_checks_lengths_and_strings() {
 
 #[test]
 fn encoded_size_matches() {
-    assert_eq!(common::arrays().encoded_size(), common::arrays().encode().unwrap().len());
+    assert_eq!(
+        common::arrays().encoded_size(),
+        common::arrays().encode().unwrap().len()
+    );
     assert_eq!(
         common::image().encoded_size(),
         common::image().encode().unwrap().len()

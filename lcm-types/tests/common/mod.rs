@@ -176,8 +176,10 @@ pub fn status() -> agrinav::status_t {
     agrinav::status_t {
         utime: 9,
         mode: 2,
+        reason: agrinav::status_t::REASON_SCAN_STALE,
         mode_reason: "scan stale: 0.5 s old".into(),
         input_faults: agrinav::status_t::FAULT_SCAN_STALE | agrinav::status_t::FAULT_CAMERA_MISSING,
+        safety_flags: agrinav::status_t::SAFETY_STOP_SCAN_STALE,
         track_found: true,
         lateral_offset_m: -0.125,
         track_angle_rad: 0.0625,

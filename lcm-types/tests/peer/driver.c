@@ -70,8 +70,10 @@ static int sample_drive_command(void) {
 
 static int sample_status(void) {
     agrinav_status_t v = {
-        .utime = 9, .mode = 2, .mode_reason = "scan stale: 0.5 s old",
+        .utime = 9, .mode = 2, .reason = AGRINAV_STATUS_T_REASON_SCAN_STALE,
+        .mode_reason = "scan stale: 0.5 s old",
         .input_faults = AGRINAV_STATUS_T_FAULT_SCAN_STALE | AGRINAV_STATUS_T_FAULT_CAMERA_MISSING,
+        .safety_flags = AGRINAV_STATUS_T_SAFETY_STOP_SCAN_STALE,
         .track_found = 1, .lateral_offset_m = -0.125, .track_angle_rad = 0.0625,
         .steps = 1, .scans_received = 2, .images_received = 3, .malformed_scans = 4,
         .malformed_images = 5, .stale_stops = 6 };

@@ -71,7 +71,9 @@ def drive_command():
 def status():
     m = agrinav.status_t()
     m.utime, m.mode, m.mode_reason = 9, 2, "scan stale: 0.5 s old"
+    m.reason = agrinav.status_t.REASON_SCAN_STALE
     m.input_faults = agrinav.status_t.FAULT_SCAN_STALE | agrinav.status_t.FAULT_CAMERA_MISSING
+    m.safety_flags = agrinav.status_t.SAFETY_STOP_SCAN_STALE
     m.track_found, m.lateral_offset_m, m.track_angle_rad = True, -0.125, 0.0625
     m.steps, m.scans_received, m.images_received = 1, 2, 3
     m.malformed_scans, m.malformed_images, m.stale_stops = 4, 5, 6
