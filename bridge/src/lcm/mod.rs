@@ -4,6 +4,7 @@
 //! Message types come from `agrinav_lcm_types::lcm` (generated from `lcm-types/lcm/*.lcm`).
 //! Tests use `memq://`; real `udpm://` runs happen only inside a private network namespace.
 
+pub mod convert;
 pub mod eventlog;
 mod ffi;
 pub mod transport;
