@@ -7,6 +7,9 @@
 pub mod convert;
 pub mod eventlog;
 mod ffi;
+// Needs `agrinav_controller::step` (the step component); enabled once it is on main.
+#[cfg(feature = "node")]
+pub mod node;
 pub mod transport;
 
 pub use eventlog::{Event, EventLogError, EventLogReader, EventLogWriter};
