@@ -1,3 +1,4 @@
+# Renamed to test_lcm_node.py when `agrinav lcm` is wired (needs the step component on main).
 """Real-peer tests of `agrinav lcm` on udpm inside a private network namespace (`unshare -n`,
 lo up, 224.0.0.0/4 routed to lo, `?ttl=0&recv_buf_size=4194304`): a Python publisher and
 subscriber (PyPI lcm, Debian `lcm-gen -p` types from lcm-types/lcm), lcm-logger recording the
