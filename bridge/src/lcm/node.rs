@@ -1,10 +1,13 @@
 //! The LCM node: subscribes to bot_core scans and images, steps the controller on the newest
 //! data, publishes `agrinav.drive_command_t`, `agrinav.status_t` and `agrinav.obstacle_list_t`.
 //!
-//! Timing. The controller is stepped about once per `period_s` (its configured period). To keep
-//! scan-in to command-out latency low, a step runs as soon as a new scan arrives once at least
-//! half a period has passed since the previous step; without new scans it runs when the period
-//! is up (so stale inputs are still noticed and acted on). Time given to the controller is the
+//! Timing. The controller is stepped about once per `period_s` (its configured period), in step
+//! with the scans: a step runs as soon as a new scan arrives once at least half a period has
+//! passed since the previous step (low scan-in to command-out latency, at most twice the
+//! period's rate). While scans are flowing (the newest is younger than two periods) a step
+//! without a new scan waits 1.5 periods, so a scan arriving a little late is not preceded by a
+//! scan-less step that would then hold it back; without recent scans steps run every period, so
+//! stale inputs are still noticed and acted on. Time given to the controller is the
 //! node's monotonic clock (µs since the node started); sensor stamps are receive times on the
 //! same clock, because bot_core `utime`s come from other machines' wall clocks.
 //!
@@ -258,14 +261,33 @@ impl Node {
         Ok(n)
     }
 
-    /// True when a step is due at `now`: a new scan after at least half a period, or a full
-    /// period without one.
+    /// True when a step is due at `now`: a new scan after at least half a period; otherwise
+    /// after 1.5 periods while scans are flowing, or one period when they are not.
     pub fn step_due(&self, now: Instant) -> bool {
         let Some(last) = self.last_step else {
             return true;
         };
         let since = now.saturating_duration_since(last);
-        since >= self.period || (self.inbox.borrow().scan_new && since >= self.period / 2)
+        let inbox = self.inbox.borrow();
+        if inbox.scan_new {
+            return since >= self.period / 2;
+        }
+        let flowing = inbox
+            .scan_at
+            .is_some_and(|t| now.saturating_duration_since(t) < self.period * 2);
+        since
+            >= if flowing {
+                self.period * 3 / 2
+            } else {
+                self.period
+            }
+    }
+
+    fn next_due(&self, now: Instant) -> Duration {
+        let Some(last) = self.last_step else {
+            return Duration::ZERO;
+        };
+        (last + self.period).saturating_duration_since(now)
     }
 
     /// Runs until `shutdown` is set (or `max_steps` steps), then publishes a zero command.
@@ -279,15 +301,10 @@ impl Node {
                 self.step(now)?;
                 continue;
             }
-            let until_due = self
-                .last_step
-                .map(|l| (l + self.period).saturating_duration_since(now))
-                .unwrap_or_default();
-            // Wake at the latest when the period is up, or every 50 ms to check the flag.
-            if self
-                .lcm
-                .wait_readable(until_due.min(Duration::from_millis(50)))
-            {
+            // Wake when a message waits, at the latest when the period is up (then re-check),
+            // and every 50 ms for the shutdown flag.
+            let wait = self.next_due(now).max(Duration::from_millis(1));
+            if self.lcm.wait_readable(wait.min(Duration::from_millis(50))) {
                 self.drain(64)?;
             }
         }
@@ -637,11 +654,18 @@ mod tests {
         let t0 = Instant::now();
         assert!(r.node.step_due(t0));
         r.step(t0);
+        // No scans: one step per period.
         assert!(!r.node.step_due(t0 + Duration::from_millis(60)));
         assert!(r.node.step_due(t0 + Duration::from_millis(100)));
+        // A new scan: due after half a period.
         r.publish("LIDAR", &open_field_scan());
         assert!(!r.node.step_due(t0 + Duration::from_millis(40)));
         assert!(r.node.step_due(t0 + Duration::from_millis(60)));
+        // Scans flowing but none new since the last step: wait 1.5 periods for the next one.
+        let t1 = Instant::now();
+        r.step(t1);
+        assert!(!r.node.step_due(t1 + Duration::from_millis(120)));
+        assert!(r.node.step_due(t1 + Duration::from_millis(150)));
     }
 
     #[test]
