@@ -7,8 +7,7 @@ mod common;
 
 use agrinav_lcm_types::lcm::{LcmType, agrinav, bot_core};
 use common::lcmtest;
-use std::io::Write;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 fn ours() -> Vec<(&'static str, &'static str, u64)> {
     macro_rules! fp {
@@ -75,26 +74,10 @@ fn pinned_fingerprints() {
 }
 
 fn reencode(c_name: &str, bytes: &[u8]) -> Vec<u8> {
-    let mut child = Command::new(common::c_driver())
-        .args(["reencode", c_name])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn driver");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(bytes)
-        .expect("write");
-    let out = child.wait_with_output().expect("wait");
-    assert!(
-        out.status.success(),
-        "{c_name}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out.stdout
+    common::run_with_stdin(
+        Command::new(common::c_driver()).args(["reencode", c_name]),
+        bytes,
+    )
 }
 
 #[test]

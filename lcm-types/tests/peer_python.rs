@@ -6,33 +6,15 @@
 mod common;
 
 use agrinav_lcm_types::lcm::{LcmType, agrinav, bot_core};
-use std::io::Write;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 fn python(mode: &str, dotted: &str, stdin: &[u8]) -> Vec<u8> {
     let (py, types) = common::python_peer();
-    let mut child = Command::new(py)
-        .arg(common::crate_dir().join("tests/peer/peer.py"))
+    let mut cmd = Command::new(py);
+    cmd.arg(common::crate_dir().join("tests/peer/peer.py"))
         .arg(types)
-        .args([mode, dotted])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn python");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(stdin)
-        .expect("write");
-    let out = child.wait_with_output().expect("wait");
-    assert!(
-        out.status.success(),
-        "python {mode} {dotted}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out.stdout
+        .args([mode, dotted]);
+    common::run_with_stdin(&mut cmd, stdin)
 }
 
 #[test]

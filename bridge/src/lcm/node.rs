@@ -17,7 +17,7 @@
 //! Malformed messages (undecodable, or decodable but unusable) are counted and flagged in the
 //! status (`FAULT_MALFORMED_MESSAGE`), never fatal.
 
-use super::convert::{FrameBuf, InputError, frame_from_lcm, scan_from_lcm};
+use super::convert::{FrameBuf, frame_from_lcm, scan_from_lcm};
 use super::transport::{Handled, Lcm, LcmError};
 use agrinav_controller::Config;
 use agrinav_controller::lidar::Scan;
@@ -126,16 +126,70 @@ pub struct NodeStats {
     pub callback_panics: u64,
 }
 
+/// The newest message of one input channel and its counters.
+struct Latest<T> {
+    msg: Option<T>,
+    at: Option<Instant>,
+    new: bool,
+    received: u64,
+    malformed: u64,
+}
+
+impl<T> Default for Latest<T> {
+    fn default() -> Self {
+        Latest {
+            msg: None,
+            at: None,
+            new: false,
+            received: 0,
+            malformed: 0,
+        }
+    }
+}
+
+impl<T> Latest<T> {
+    /// The newest message decoded but could not be used: count it as malformed instead.
+    fn reject(&mut self) {
+        self.received = self.received.saturating_sub(1);
+        self.malformed += 1;
+    }
+}
+
 #[derive(Default)]
 struct Inbox {
-    scan: Option<planar_lidar_t>,
-    scan_at: Option<Instant>,
-    scan_new: bool,
-    image: Option<image_t>,
-    image_at: Option<Instant>,
-    image_new: bool,
+    scan: Latest<planar_lidar_t>,
+    image: Latest<image_t>,
     malformed_since_step: bool,
-    stats: NodeStats,
+    steps: u64,
+    stale_stops: u64,
+}
+
+/// Subscribes to `channel`, keeping the newest well-formed `T` in the slot `slot` picks.
+fn subscribe_latest<T: LcmType + 'static>(
+    lcm: &mut Lcm,
+    channel: &str,
+    inbox: &Rc<RefCell<Inbox>>,
+    slot: fn(&mut Inbox) -> &mut Latest<T>,
+) -> Result<(), LcmError> {
+    let inbox = inbox.clone();
+    lcm.subscribe(&exact(channel), move |m| {
+        let decoded = T::decode(m.data);
+        let mut ib = inbox.borrow_mut();
+        match decoded {
+            Ok(v) => {
+                let l = slot(&mut ib);
+                l.msg = Some(v);
+                l.new = true;
+                l.at = Some(Instant::now());
+                l.received += 1;
+            }
+            Err(_) => {
+                slot(&mut ib).malformed += 1;
+                ib.malformed_since_step = true;
+            }
+        }
+    })?;
+    Ok(())
 }
 
 /// The node: one LCM instance, one controller, the buffers they share.
@@ -147,6 +201,7 @@ pub struct Node {
     inbox: Rc<RefCell<Inbox>>,
     start: Instant,
     last_step: Option<Instant>,
+    last_good_scan: Option<Instant>,
     scan: Scan,
     frame_buf: FrameBuf,
     out: Outputs,
@@ -182,38 +237,8 @@ impl Node {
         }
         let controller = Controller::new(cfg)?;
         let inbox = Rc::new(RefCell::new(Inbox::default()));
-        let ib = inbox.clone();
-        lcm.subscribe(&exact(&opts.channels.scan), move |m| {
-            let mut ib = ib.borrow_mut();
-            match planar_lidar_t::decode(m.data) {
-                Ok(s) => {
-                    ib.scan = Some(s);
-                    ib.scan_new = true;
-                    ib.scan_at = Some(Instant::now());
-                    ib.stats.scans_received += 1;
-                }
-                Err(_) => {
-                    ib.stats.malformed_scans += 1;
-                    ib.malformed_since_step = true;
-                }
-            }
-        })?;
-        let ib = inbox.clone();
-        lcm.subscribe(&exact(&opts.channels.camera), move |m| {
-            let mut ib = ib.borrow_mut();
-            match image_t::decode(m.data) {
-                Ok(img) => {
-                    ib.image = Some(img);
-                    ib.image_new = true;
-                    ib.image_at = Some(Instant::now());
-                    ib.stats.images_received += 1;
-                }
-                Err(_) => {
-                    ib.stats.malformed_images += 1;
-                    ib.malformed_since_step = true;
-                }
-            }
-        })?;
+        subscribe_latest(&mut lcm, &opts.channels.scan, &inbox, |ib| &mut ib.scan)?;
+        subscribe_latest(&mut lcm, &opts.channels.camera, &inbox, |ib| &mut ib.image)?;
         Ok(Node {
             lcm,
             controller,
@@ -222,6 +247,7 @@ impl Node {
             inbox,
             start: Instant::now(),
             last_step: None,
+            last_good_scan: None,
             scan: Scan::default(),
             frame_buf: FrameBuf::default(),
             out: Outputs::default(),
@@ -239,9 +265,16 @@ impl Node {
 
     /// Counters so far.
     pub fn stats(&self) -> NodeStats {
-        let mut s = self.inbox.borrow().stats;
-        s.callback_panics = self.lcm.callback_panics();
-        s
+        let ib = self.inbox.borrow();
+        NodeStats {
+            steps: ib.steps,
+            scans_received: ib.scan.received,
+            images_received: ib.image.received,
+            malformed_scans: ib.scan.malformed,
+            malformed_images: ib.image.malformed,
+            stale_stops: ib.stale_stops,
+            callback_panics: self.lcm.callback_panics(),
+        }
     }
 
     /// The outputs of the latest step.
@@ -269,11 +302,12 @@ impl Node {
         };
         let since = now.saturating_duration_since(last);
         let inbox = self.inbox.borrow();
-        if inbox.scan_new {
+        if inbox.scan.new {
             return since >= self.period / 2;
         }
         let flowing = inbox
-            .scan_at
+            .scan
+            .at
             .is_some_and(|t| now.saturating_duration_since(t) < self.period * 2);
         since
             >= if flowing {
@@ -318,48 +352,33 @@ impl Node {
         let time_us = self.micros(now);
         let mut inbox = self.inbox.borrow_mut();
         let malformed = std::mem::take(&mut inbox.malformed_since_step);
-        let mut scan_ok = false;
-        let scan_input = if std::mem::take(&mut inbox.scan_new) {
-            let at = inbox.scan_at.map_or(time_us, |t| self.micros(t));
-            let msg = inbox.scan.as_ref();
-            match msg.map(|m| {
-                scan_from_lcm(
-                    m,
-                    at,
-                    self.opts.range_min_m,
-                    self.opts.range_max_m,
-                    &mut self.scan,
-                )
-            }) {
-                Some(Ok(())) => {
-                    scan_ok = true;
-                    true
-                }
-                Some(Err(_)) | None => {
-                    inbox.stats.malformed_scans += 1;
-                    inbox.stats.scans_received = inbox.stats.scans_received.saturating_sub(1);
-                    false
-                }
+        let scan_ok = std::mem::take(&mut inbox.scan.new) && {
+            let at = inbox.scan.at.map_or(time_us, |t| self.micros(t));
+            let converted = inbox.scan.msg.as_ref().map(|m| {
+                let (lo, hi) = (self.opts.range_min_m, self.opts.range_max_m);
+                scan_from_lcm(m, at, lo, hi, &mut self.scan)
+            });
+            let ok = matches!(converted, Some(Ok(())));
+            if !ok {
+                inbox.scan.reject();
             }
-        } else {
-            false
+            ok
         };
-        let mut frame_err: Option<InputError> = None;
-        let image_new = std::mem::take(&mut inbox.image_new);
-        let image_at = inbox.image_at.map_or(time_us, |t| self.micros(t));
-        let frame = match (image_new, inbox.image.as_ref()) {
-            (true, Some(img)) => match frame_from_lcm(img, image_at, &mut self.frame_buf) {
-                Ok(f) => Some(f),
-                Err(e) => {
-                    frame_err = Some(e);
-                    None
-                }
-            },
+        if scan_ok {
+            self.last_good_scan = inbox.scan.at;
+        }
+        let image_new = std::mem::take(&mut inbox.image.new);
+        let image_at = inbox.image.at.map_or(time_us, |t| self.micros(t));
+        let mut frame_bad = false;
+        let frame = match (image_new, inbox.image.msg.as_ref()) {
+            (true, Some(img)) => frame_from_lcm(img, image_at, &mut self.frame_buf)
+                .map_err(|_| frame_bad = true)
+                .ok(),
             _ => None,
         };
         let inputs = Inputs {
             time_us,
-            scan: scan_input.then(|| ScanInput {
+            scan: scan_ok.then(|| ScanInput {
                 scan: self.scan.view(),
                 sensor_pose: self.opts.lidar_pose,
             }),
@@ -367,20 +386,20 @@ impl Node {
             odometry: None,
         };
         self.controller.step_into(&inputs, &mut self.out);
-        if frame_err.is_some() {
-            inbox.stats.malformed_images += 1;
-            inbox.stats.images_received = inbox.stats.images_received.saturating_sub(1);
+        if frame_bad {
+            inbox.image.reject();
         }
-        let scan_stale = inbox.scan_at.is_none_or(|t| {
+        // Stale: no usable scan within the limit (a stream of unusable scans is stale too).
+        let scan_stale = self.last_good_scan.is_none_or(|t| {
             now.saturating_duration_since(t).as_secs_f64() > self.opts.stale_after_s
-        }) && !scan_ok;
-        inbox.stats.steps += 1;
+        });
+        inbox.steps += 1;
         if scan_stale {
-            inbox.stats.stale_stops += 1;
+            inbox.stale_stops += 1;
         }
-        let scan_utime = inbox.scan.as_ref().map_or(0, |s| s.utime);
-        let stats = inbox.stats;
+        let scan_utime = inbox.scan.msg.as_ref().map_or(0, |s| s.utime);
         drop(inbox);
+        let stats = self.stats();
         let out = &self.out;
         self.cmd = drive_command_t {
             utime: time_us,
@@ -646,6 +665,20 @@ mod tests {
             (0.0, 0.0, drive_command_t::MODE_STOP)
         );
         assert_eq!(st.stale_stops, 1);
+    }
+
+    #[test]
+    fn unusable_scans_count_as_malformed_and_stale() {
+        let mut r = rig();
+        let empty = planar_lidar_t::default().encode().unwrap();
+        let t0 = Instant::now();
+        for k in 0..3 {
+            r.publish("LIDAR", &empty);
+            let (cmd, st, _) = r.step(t0 + Duration::from_millis(100 * k));
+            assert_eq!(cmd.mode, drive_command_t::MODE_STOP);
+            assert_eq!((st.scans_received, st.malformed_scans), (0, k as i64 + 1));
+            assert_eq!(st.stale_stops, k as i64 + 1);
+        }
     }
 
     #[test]

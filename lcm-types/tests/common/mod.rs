@@ -41,6 +41,32 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// Runs `cmd` with `stdin` as its standard input; it must succeed. Returns its stdout.
+pub fn run_with_stdin(cmd: &mut Command, stdin: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut child = cmd
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("spawning {cmd:?}: {e}"));
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(stdin)
+        .expect("write stdin");
+    let out = child.wait_with_output().expect("wait");
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed ({}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
 pub fn run_ok(cmd: &mut Command) -> Vec<u8> {
     let out = cmd
         .output()
