@@ -6,3 +6,5 @@
 //! messages; no algorithm lives here.
 //!
 //! Empty until the bridge issues fill it.
+
+pub mod ros1;
