@@ -9,8 +9,9 @@
 //! type shows up as undecodable messages in the counters.
 //!
 //! Timing: the controller steps once per received scan, with the scan's header stamp as its
-//! time (so a bag replay gives the same inputs); the newest camera frame and odometry are passed
-//! when their stamps are within the staleness window of the scan's. A watchdog publishes a zero
+//! time (so a bag replay gives the same inputs); a camera frame that arrived since the previous
+//! step is passed with it (the controller judges its age), and the newest odometry when its
+//! stamp is within `input_stale_ms` of the scan's. A watchdog publishes a zero
 //! `cmd_vel` whenever no scan arrived for `scan_stale_ms` (wall clock), and on shutdown.
 
 use super::convert::{
@@ -48,7 +49,7 @@ pub struct StepIn<'a> {
     pub time_us: i64,
     /// The scan that triggered the step.
     pub scan: Option<ScanView<'a>>,
-    /// Newest camera frame within the staleness window.
+    /// The camera frame that arrived since the previous step, if any.
     pub frame: Option<FrameView<'a>>,
     /// Newest odometry within the staleness window.
     pub odom: Option<OdomSample>,
@@ -116,7 +117,7 @@ pub struct NodeSettings {
     pub base_frame: String,
     /// Zero cmd_vel when no scan arrived for this long (ms, wall clock).
     pub scan_stale_ms: u64,
-    /// Camera frames / odometry older than this relative to the scan stamp are not used (ms).
+    /// Odometry further than this from the scan stamp is not used (ms).
     pub input_stale_ms: u64,
     /// Watchdog period (ms).
     pub watchdog_ms: u64,
@@ -320,6 +321,7 @@ struct State<B: Brain> {
     counters: Counters,
     scan_conv: ScanConverter,
     camera: Camera,
+    frame_pending: bool,
     odom: Option<OdomSample>,
     camera_info: Option<(u32, u32)>,
     last_scan_rx: Option<Instant>,
@@ -388,12 +390,13 @@ impl<B: Brain> State<B> {
         let time_us = view.stamp_us;
         let window_us = self.settings.input_stale_ms as i64 * 1000;
         let fresh = |t: i64| (time_us - t).abs() <= window_us;
-        let frame = match &self.camera {
-            Camera::None => None,
-            Camera::Raw(img) => frame_view(img).ok(),
-            Camera::Compressed(d) => d.last(),
-        }
-        .filter(|f| fresh(f.stamp_us));
+        // A frame goes to the controller once, at the first step after it arrived; the
+        // controller tracks its age itself (camera staleness is its decision).
+        let frame = match (&self.camera, std::mem::take(&mut self.frame_pending)) {
+            (_, false) | (Camera::None, _) => None,
+            (Camera::Raw(img), true) => frame_view(img).ok(),
+            (Camera::Compressed(d), true) => d.last(),
+        };
         let odom = self.odom.filter(|o| fresh(o.stamp_us));
         let input = StepIn {
             time_us,
@@ -473,7 +476,10 @@ impl<B: Brain> State<B> {
             }
         };
         match ok {
-            Ok(()) => self.counters.frames += 1,
+            Ok(()) => {
+                self.counters.frames += 1;
+                self.frame_pending = true;
+            }
             Err(e) => {
                 self.counters.bad_frames += 1;
                 report_bad(self.counters.bad_frames, "image", &e);
@@ -591,6 +597,7 @@ async fn run_async<B: Brain>(settings: NodeSettings, brain: B) -> Result<Counter
     let mut state = State {
         brain,
         camera: Camera::None,
+        frame_pending: false,
         counters: Counters::default(),
         scan_conv: ScanConverter::new(),
         odom: None,

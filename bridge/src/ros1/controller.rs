@@ -1,0 +1,67 @@
+//! [`Brain`] over agrinav's controller: node inputs -> `step::Inputs`, `Outputs` -> node outputs.
+
+use super::convert::ObstacleMarker;
+use super::node::{Brain, StepIn, StepOut};
+use agrinav_controller::Config;
+use agrinav_controller::step::{Controller, Inputs, Odometry, Outputs, ScanInput, SensorPose};
+
+/// The controller as the ROS node steps it.
+#[derive(Debug)]
+pub struct ControllerBrain {
+    controller: Controller,
+    out: Outputs,
+    lidar_pose: SensorPose,
+    obstacles: Vec<ObstacleMarker>,
+}
+
+impl ControllerBrain {
+    /// A brain over a controller built from `cfg`, with the LiDAR mounted at `lidar_pose`.
+    pub fn new(
+        cfg: Config,
+        lidar_pose: SensorPose,
+    ) -> Result<Self, agrinav_controller::ConfigError> {
+        Ok(ControllerBrain {
+            controller: Controller::new(cfg)?,
+            out: Outputs::default(),
+            lidar_pose,
+            obstacles: Vec::new(),
+        })
+    }
+
+    /// The outputs of the last step.
+    pub fn outputs(&self) -> &Outputs {
+        &self.out
+    }
+}
+
+impl Brain for ControllerBrain {
+    fn step(&mut self, input: &StepIn<'_>) -> StepOut<'_> {
+        let inputs = Inputs {
+            time_us: input.time_us,
+            scan: input.scan.map(|scan| ScanInput {
+                scan,
+                sensor_pose: self.lidar_pose,
+            }),
+            frame: input.frame,
+            odometry: input.odom.map(|o| Odometry {
+                v_mps: o.v_mps,
+                yaw_rate_radps: o.yaw_rate_radps,
+            }),
+        };
+        self.controller.step_into(&inputs, &mut self.out);
+        self.obstacles.clear();
+        self.obstacles
+            .extend(self.out.obstacles.iter().map(|o| ObstacleMarker {
+                x_m: o.x_m,
+                y_m: o.y_m,
+                radius_m: o.danger_radius_m,
+            }));
+        StepOut {
+            linear_mps: self.out.v_mps,
+            angular_radps: self.out.omega_radps,
+            obstacles: &self.obstacles,
+            mask: None,
+            status: serde_json::to_value(&self.out).unwrap_or(serde_json::Value::Null),
+        }
+    }
+}

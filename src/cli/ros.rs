@@ -1,0 +1,105 @@
+//! `agrinav ros`: the controller as a ROS 1 node (subscribes /scan and the camera, publishes
+//! /cmd_vel, obstacle markers, status and the track mask).
+
+use super::common::load_config;
+use agrinav_bridge::ros1::NodeSettings;
+use agrinav_bridge::ros1::controller::ControllerBrain;
+use agrinav_controller::step::SensorPose;
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+/// Arguments of `agrinav ros`.
+#[derive(clap::Args)]
+pub struct RosArgs {
+    /// Controller configuration (TOML); the paper's defaults when absent or empty.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override a controller key, e.g. `--set safety.max_speed_mps=0.3` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Master URI; defaults to $ROS_MASTER_URI, then http://localhost:11311.
+    #[arg(long)]
+    master_uri: Option<String>,
+    /// Node name.
+    #[arg(long, default_value = "agrinav")]
+    name: String,
+    /// LaserScan topic (rplidar_ros: CCW, -pi..pi, +inf for no return).
+    #[arg(long, default_value = "/scan")]
+    scan_topic: String,
+    /// Camera topic; with --compressed a sensor_msgs/CompressedImage topic
+    /// (e.g. /image_raw/compressed). Empty: no camera.
+    #[arg(long, default_value = "/image_raw")]
+    image_topic: String,
+    /// Subscribe the camera as CompressedImage (JPEG/PNG): `--compressed` or `--compressed true`.
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value_t = false,
+          action = clap::ArgAction::Set)]
+    compressed: bool,
+    /// Odometry topic (nav_msgs/Odometry); empty: none.
+    #[arg(long, default_value = "/odom")]
+    odom_topic: String,
+    /// CameraInfo topic; empty: none.
+    #[arg(long, default_value = "/camera_info")]
+    camera_info_topic: String,
+    /// Twist output topic.
+    #[arg(long, default_value = "/cmd_vel")]
+    cmd_vel_topic: String,
+    /// Robot frame of the obstacle markers.
+    #[arg(long, default_value = "base_link")]
+    base_frame: String,
+    /// LiDAR position on the robot, forward (m).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    lidar_x_m: f64,
+    /// LiDAR position on the robot, leftward (m).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    lidar_y_m: f64,
+    /// LiDAR yaw on the robot (rad, CCW).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    lidar_yaw_rad: f64,
+    /// Zero /cmd_vel when no scan arrived for this long (ms).
+    #[arg(long, default_value_t = 500)]
+    scan_stale_ms: u64,
+    /// Stop after this many seconds (0: until SIGINT/SIGTERM).
+    #[arg(long, default_value_t = 0.0)]
+    duration_s: f64,
+    /// Print the final counters as JSON on stdout when the node stops.
+    #[arg(long)]
+    print_counters: bool,
+    /// ROS remapping arguments as roslaunch passes them (`__name:=agrinav`, `scan:=/front/scan`).
+    #[arg(value_name = "NAME:=VALUE")]
+    remaps: Vec<String>,
+}
+
+/// Runs `agrinav ros`.
+pub fn run(a: RosArgs) -> Result<std::process::ExitCode> {
+    let config = a.config.filter(|p| !p.as_os_str().is_empty());
+    let cfg = load_config(config.as_deref(), &a.set)?;
+    let mut s = NodeSettings {
+        master_uri: a
+            .master_uri
+            .or_else(|| std::env::var("ROS_MASTER_URI").ok())
+            .unwrap_or_else(|| "http://localhost:11311".into()),
+        node_name: a.name,
+        scan_topic: a.scan_topic,
+        image_topic: a.image_topic,
+        compressed: a.compressed,
+        odom_topic: a.odom_topic,
+        camera_info_topic: a.camera_info_topic,
+        cmd_vel_topic: a.cmd_vel_topic,
+        base_frame: a.base_frame,
+        scan_stale_ms: a.scan_stale_ms,
+        duration_s: a.duration_s,
+        ..NodeSettings::default()
+    };
+    s.apply_ros_args(&a.remaps)?;
+    let pose = SensorPose {
+        x_m: a.lidar_x_m,
+        y_m: a.lidar_y_m,
+        yaw_rad: a.lidar_yaw_rad,
+    };
+    let brain = ControllerBrain::new(cfg, pose).context("building the controller")?;
+    let counters = agrinav_bridge::ros1::node::run(s, brain)?;
+    if a.print_counters {
+        println!("{}", serde_json::to_string(&counters)?);
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}
