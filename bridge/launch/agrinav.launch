@@ -17,7 +17,7 @@
   <arg name="scan_stale_ms" default="500"/>
 
   <node name="agrinav" pkg="agrinav" type="agrinav" output="screen" required="true"
-        args="ros --config '$(arg config)'
+        args="ros --config=$(arg config)
               --scan-topic $(arg scan) --image-topic $(arg image) --compressed $(arg compressed)
               --odom-topic $(arg odom) --camera-info-topic $(arg camera_info) --cmd-vel-topic $(arg cmd_vel)
               --base-frame $(arg base_frame) --lidar-x-m $(arg lidar_x_m) --lidar-y-m $(arg lidar_y_m)

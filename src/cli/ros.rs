@@ -13,7 +13,7 @@ use std::path::PathBuf;
 pub struct RosArgs {
     /// Controller configuration (TOML); the paper's defaults when absent or empty.
     #[arg(long)]
-    config: Option<PathBuf>,
+    config: Option<String>,
     /// Override a controller key, e.g. `--set safety.max_speed_mps=0.3` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
@@ -64,6 +64,12 @@ pub struct RosArgs {
     /// Print the final counters as JSON on stdout when the node stops.
     #[arg(long)]
     print_counters: bool,
+    /// Do not connect: step the controller over this step recording (the format of
+    /// `agrinav_controller::step::recording`) the way the node does and print one JSON line per
+    /// step: the /cmd_vel the node would publish and the controller outputs it reports in
+    /// /agrinav/status.
+    #[arg(long, value_name = "FILE")]
+    replay_recording: Option<PathBuf>,
     /// ROS remapping arguments as roslaunch passes them (`__name:=agrinav`, `scan:=/front/scan`).
     #[arg(value_name = "NAME:=VALUE")]
     remaps: Vec<String>,
@@ -71,7 +77,7 @@ pub struct RosArgs {
 
 /// Runs `agrinav ros`.
 pub fn run(a: RosArgs) -> Result<std::process::ExitCode> {
-    let config = a.config.filter(|p| !p.as_os_str().is_empty());
+    let config = a.config.filter(|p| !p.is_empty()).map(PathBuf::from);
     let cfg = load_config(config.as_deref(), &a.set)?;
     let mut s = NodeSettings {
         master_uri: a
@@ -96,10 +102,33 @@ pub fn run(a: RosArgs) -> Result<std::process::ExitCode> {
         y_m: a.lidar_y_m,
         yaw_rad: a.lidar_yaw_rad,
     };
-    let brain = ControllerBrain::new(cfg, pose).context("building the controller")?;
+    let mut brain = ControllerBrain::new(cfg, pose).context("building the controller")?;
+    if let Some(path) = a.replay_recording {
+        return replay(&mut brain, &path);
+    }
     let counters = agrinav_bridge::ros1::node::run(s, brain)?;
     if a.print_counters {
         println!("{}", serde_json::to_string(&counters)?);
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// `--replay-recording`: the node's step path without the transport.
+fn replay(brain: &mut ControllerBrain, path: &std::path::Path) -> Result<std::process::ExitCode> {
+    use std::io::Write;
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let steps = agrinav_controller::step::recording::decode(&bytes)
+        .with_context(|| format!("in {}", path.display()))?;
+    let mut stdout = std::io::stdout().lock();
+    for step in &steps {
+        let out = brain.step_inputs(&step.inputs());
+        let line = serde_json::json!({
+            "time_us": step.time_us,
+            "linear_mps": out.linear_mps,
+            "angular_radps": out.angular_radps,
+            "outputs": out.status,
+        });
+        writeln!(stdout, "{line}")?;
     }
     Ok(std::process::ExitCode::SUCCESS)
 }

@@ -154,9 +154,10 @@ def drive(a):
     cam_pub = None
     if a.camera != "none":
         cam_pub = rospy.Publisher(cam_topic, CompressedImage if a.camera == "compressed" else Image, queue_size=100)
-    wait_for(lambda: scan_pub.get_num_connections() > 0, 20, "agrinav to subscribe /scan")
+    n = a.subscribers
+    wait_for(lambda: scan_pub.get_num_connections() >= n, 20, f"{n} subscribers of /scan")
     if cam_pub is not None:
-        wait_for(lambda: cam_pub.get_num_connections() > 0, 20, "agrinav to subscribe the camera")
+        wait_for(lambda: cam_pub.get_num_connections() >= n, 20, f"{n} subscribers of the camera")
     wait_for(lambda: col.cmd, 20, "agrinav to publish /cmd_vel")  # our subscription is connected
     rec = bytearray(b"AGRINAVR" + struct.pack("<I", 1))
     t0 = rospy.Time(1_700_000_000, 0)
@@ -259,6 +260,7 @@ def main():
     d.add_argument("--scans", type=int, default=30)
     d.add_argument("--period-s", type=float, default=0.1)
     d.add_argument("--camera", choices=["raw", "compressed", "none"], default="raw")
+    d.add_argument("--subscribers", type=int, default=1, help="wait for this many subscribers (agrinav, rosbag)")
     c = sub.add_parser("collect")
     c.add_argument("--out", required=True)
     c.add_argument("--seconds", type=float, required=True)

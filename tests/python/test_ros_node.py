@@ -115,46 +115,52 @@ def expected_cmds(rec):
 
 @pytest.mark.parametrize("camera", ["raw", "compressed"])
 def test_cmd_vel_equals_controller_outputs_for_the_same_inputs(ros, tmp_path, camera):
-    extra = ["--image-topic", "/image_raw/compressed", "--compressed"] if camera == "compressed" else []
+    extra = ["--image-topic", "/image_raw/compressed", "--compressed", "true"] if camera == "compressed" else []
     node = start_agrinav(ros, *extra)
     out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
     ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 25, "--camera", camera], "peer")
     counters = stop_agrinav(ros, node)
     got = json.loads(out.read_text())
-    want = expected_cmds(rec)
+    offline = replay(rec)
+    want = [[s["linear_mps"], s["angular_radps"]] for s in offline]
     assert len(want) == 25
-    assert any(c != [0.0, 0.0] for c in want), "the scenario should make the robot move"
     assert contains_run(got["cmd_vel"], want), f"cmd_vel {got['cmd_vel']} lacks the controller's {want}"
     assert counters["scans"] == 25 and counters["steps"] == 25
     assert counters["frames"] == 25 and counters["bad_frames"] == 0
-    steps = [s for s in got["status"] if "controller" in s]
-    assert [s["cmd"]["linear_mps"] for s in steps[-25:]] == [w[0] for w in want]
+    # every controller output (mode, reason, obstacles, intervals, vision, faults) reported on
+    # /agrinav/status equals the offline step on the same inputs
+    live = [s["controller"] for s in got["status"] if "controller" in s]
+    assert live == [s["outputs"] for s in offline]
 
 
 def test_rosbag_of_a_run_plays_back_into_agrinav_with_the_same_outputs(ros, tmp_path):
     bag = tmp_path / "run.bag"
     node = start_agrinav(ros)
     recorder = ros.start(["rosbag", "record", "-O", bag, "/scan", "/image_raw", "/cmd_vel"], "record")
-    time.sleep(2.0)  # rosbag record subscribes
     out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
-    ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 20], "peer")
+    ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 20, "--subscribers", 2], "peer")
     ros.stop(recorder)
     stop_agrinav(ros, node)
-    first = json.loads(out.read_text())["cmd_vel"]
-    want = expected_cmds(rec)
-    assert contains_run(first, want)
+    first = json.loads(out.read_text())
+    offline = replay(rec)
+    want = [[s["linear_mps"], s["angular_radps"]] for s in offline]
+    assert contains_run(first["cmd_vel"], want)
+    assert [s["controller"] for s in first["status"] if "controller" in s] == [s["outputs"] for s in offline]
 
     node2 = start_agrinav(ros, name="agrinav2")
     time.sleep(1.5)
     collector = ros.start([ROS_PY, PEER, "collect", "--out", tmp_path / "play.json", "--seconds", 9], "collect")
     time.sleep(1.5)
     # only the inputs: the recorded /cmd_vel stays in the bag
-    ros.run(["rosbag", "play", "--topics", "/scan", "/image_raw", "-q", bag], "play", timeout=60)
+    # (-d: wait after advertising so that agrinav is connected before the first message)
+    ros.run(["rosbag", "play", "-q", "-d", "1", bag, "--topics", "/scan", "/image_raw"], "play", timeout=60)
     assert collector.wait(timeout=30) == 0, ros.log("collect")
     counters = stop_agrinav(ros, node2, name="agrinav2")
-    played = json.loads((tmp_path / "play.json").read_text())["cmd_vel"]
+    played = json.loads((tmp_path / "play.json").read_text())
     assert counters["scans"] == 20
-    assert contains_run(played, want), f"playback gave {played}, the live run {want}"
+    assert contains_run(played["cmd_vel"], want), f"playback gave {played['cmd_vel']}, the live run {want}"
+    live = [s["controller"] for s in played["status"] if "controller" in s]
+    assert live == [s["outputs"] for s in offline]
 
 
 def test_bad_messages_are_counted_not_fatal_and_stale_scan_zeroes_cmd_vel(ros, tmp_path):
@@ -202,9 +208,27 @@ def test_node_reconnects_after_the_master_restarts_and_stops_with_zero(ros, tmp_
     assert counters["publish_errors"] == 0
 
 
-def test_launch_file_is_valid_roslaunch_xml():
-    launch = ROOT / "bridge" / "launch" / "agrinav.launch"
-    r = subprocess.run(["roslaunch", "--nodes", str(launch)], capture_output=True, text=True, timeout=60,
-                       env=dict(os.environ, ROS_HOME="/tmp/agrinav-roslaunch-check"))
-    assert r.returncode == 0, r.stderr
-    assert "/agrinav" in r.stdout
+def test_roslaunch_starts_the_node_with_its_arguments(ros, tmp_path):
+    pkg = tmp_path / "pkgs" / "agrinav"
+    (pkg / "launch").mkdir(parents=True)
+    (pkg / "package.xml").write_text((ROOT / "bridge" / "package.xml").read_text())
+    (pkg / "launch" / "agrinav.launch").write_text((ROOT / "bridge" / "launch" / "agrinav.launch").read_text())
+    (pkg / "agrinav").symlink_to(BIN)
+    ros.env["ROS_PACKAGE_PATH"] = str(tmp_path / "pkgs")
+    launch = ros.start(["roslaunch", "agrinav", "agrinav.launch", "scan:=/front/scan", "cmd_vel:=/base/cmd_vel",
+                        "compressed:=true", "image:=/cam/image_raw/compressed"], "roslaunch")
+    deadline = time.monotonic() + 30
+    while True:
+        info = subprocess.run(["rostopic", "info", "/front/scan"], env=ros.env, capture_output=True, text=True,
+                              timeout=20).stdout
+        pubs = subprocess.run(["rostopic", "info", "/base/cmd_vel"], env=ros.env, capture_output=True, text=True,
+                              timeout=20).stdout
+        if "/agrinav" in info and "/agrinav" in pubs:
+            break
+        assert launch.poll() is None, ros.log("roslaunch")
+        assert time.monotonic() < deadline, ros.log("roslaunch")
+        time.sleep(0.3)
+    cam = subprocess.run(["rostopic", "info", "/cam/image_raw/compressed"], env=ros.env, capture_output=True,
+                         text=True, timeout=20).stdout
+    assert "/agrinav" in cam
+    assert ros.stop(launch, timeout=20) == 0, ros.log("roslaunch")

@@ -34,21 +34,11 @@ impl ControllerBrain {
     }
 }
 
-impl Brain for ControllerBrain {
-    fn step(&mut self, input: &StepIn<'_>) -> StepOut<'_> {
-        let inputs = Inputs {
-            time_us: input.time_us,
-            scan: input.scan.map(|scan| ScanInput {
-                scan,
-                sensor_pose: self.lidar_pose,
-            }),
-            frame: input.frame,
-            odometry: input.odom.map(|o| Odometry {
-                v_mps: o.v_mps,
-                yaw_rate_radps: o.yaw_rate_radps,
-            }),
-        };
-        self.controller.step_into(&inputs, &mut self.out);
+impl ControllerBrain {
+    /// Steps the controller on `inputs` directly (replay of a step recording; the node's
+    /// [`Brain::step`] builds the inputs from messages and comes here).
+    pub fn step_inputs(&mut self, inputs: &Inputs<'_>) -> StepOut<'_> {
+        self.controller.step_into(inputs, &mut self.out);
         self.obstacles.clear();
         self.obstacles
             .extend(self.out.obstacles.iter().map(|o| ObstacleMarker {
@@ -63,5 +53,23 @@ impl Brain for ControllerBrain {
             mask: None,
             status: serde_json::to_value(&self.out).unwrap_or(serde_json::Value::Null),
         }
+    }
+}
+
+impl Brain for ControllerBrain {
+    fn step(&mut self, input: &StepIn<'_>) -> StepOut<'_> {
+        let inputs = Inputs {
+            time_us: input.time_us,
+            scan: input.scan.map(|scan| ScanInput {
+                scan,
+                sensor_pose: self.lidar_pose,
+            }),
+            frame: input.frame,
+            odometry: input.odom.map(|o| Odometry {
+                v_mps: o.v_mps,
+                yaw_rate_radps: o.yaw_rate_radps,
+            }),
+        };
+        self.step_inputs(&inputs)
     }
 }
