@@ -7,6 +7,7 @@
 //! `agrinav-lcm-types` so that recording (MCAP `ros1` profile) and the LCM bridge share them.
 
 pub mod convert;
+pub mod lcm_map;
 pub mod node;
 
 pub use node::{Brain, Counters, MaskView, NodeError, NodeSettings, OdomSample, StepIn, StepOut};

@@ -741,6 +741,24 @@ impl NodeSettings {
 mod tests {
     use super::*;
 
+    /// roslibrust derives the md5sum it advertises from our definition text: it must be ours.
+    #[test]
+    fn advertised_md5sums_equal_ours() {
+        fn check<M: Ros1Message>() {
+            let md5 = roslibrust::md5sum::from_message_definition(M::ROS_TYPE, M::DEFINITION)
+                .expect("definition parses");
+            assert_eq!(md5, M::MD5SUM, "{}", M::ROS_TYPE);
+        }
+        check::<Twist>();
+        check::<MarkerArray>();
+        check::<std_msgs::String>();
+        check::<Image>();
+        check::<LaserScan>();
+        check::<CompressedImage>();
+        check::<Odometry>();
+        check::<CameraInfo>();
+    }
+
     #[test]
     fn roslaunch_args_rename_node_and_remap_topics() {
         let mut s = NodeSettings::default();
