@@ -11,15 +11,12 @@
   <arg name="camera_info" default="/camera_info"/>
   <arg name="cmd_vel" default="/cmd_vel"/>
   <arg name="base_frame" default="base_link"/>
-  <arg name="lidar_x_m" default="0.0"/>
-  <arg name="lidar_y_m" default="0.0"/>
-  <arg name="lidar_yaw_rad" default="0.0"/>
+  <arg name="lidar_pose" default="" doc="x_m,y_m,yaw_rad of the LiDAR on the robot (empty: the config's calibrated [lidar] pose)"/>
   <arg name="scan_stale_ms" default="500"/>
 
   <node name="agrinav" pkg="agrinav" type="agrinav" output="screen" required="true"
         args="ros --config=$(arg config)
               --scan-topic $(arg scan) --image-topic $(arg image) --compressed $(arg compressed)
               --odom-topic $(arg odom) --camera-info-topic $(arg camera_info) --cmd-vel-topic $(arg cmd_vel)
-              --base-frame $(arg base_frame) --lidar-x-m $(arg lidar_x_m) --lidar-y-m $(arg lidar_y_m)
-              --lidar-yaw-rad $(arg lidar_yaw_rad) --scan-stale-ms $(arg scan_stale_ms)"/>
+              --base-frame $(arg base_frame) --lidar-pose=$(arg lidar_pose) --scan-stale-ms $(arg scan_stale_ms)"/>
 </launch>

@@ -46,15 +46,10 @@ pub struct RosArgs {
     /// Robot frame of the obstacle markers.
     #[arg(long, default_value = "base_link")]
     base_frame: String,
-    /// LiDAR position on the robot, forward (m).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    lidar_x_m: f64,
-    /// LiDAR position on the robot, leftward (m).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    lidar_y_m: f64,
-    /// LiDAR yaw on the robot (rad, CCW).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    lidar_yaw_rad: f64,
+    /// LiDAR pose on the robot as `x_m,y_m,yaw_rad` (robot frame: x forward, y left, yaw CCW).
+    /// Absent or empty: the calibrated pose of the config's `[lidar]` section.
+    #[arg(long, value_name = "X,Y,YAW", allow_hyphen_values = true)]
+    lidar_pose: Option<String>,
     /// Zero /cmd_vel when no scan arrived for this long (ms).
     #[arg(long, default_value_t = 500)]
     scan_stale_ms: u64,
@@ -97,10 +92,9 @@ pub fn run(a: RosArgs) -> Result<std::process::ExitCode> {
         ..NodeSettings::default()
     };
     s.apply_ros_args(&a.remaps)?;
-    let pose = SensorPose {
-        x_m: a.lidar_x_m,
-        y_m: a.lidar_y_m,
-        yaw_rad: a.lidar_yaw_rad,
+    let pose = match a.lidar_pose.as_deref().map(str::trim) {
+        None | Some("") => None,
+        Some(text) => Some(parse_pose(text)?),
     };
     let mut brain = ControllerBrain::new(cfg, pose).context("building the controller")?;
     if let Some(path) = a.replay_recording {
@@ -131,4 +125,21 @@ fn replay(brain: &mut ControllerBrain, path: &std::path::Path) -> Result<std::pr
         writeln!(stdout, "{line}")?;
     }
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// `x_m,y_m,yaw_rad`.
+fn parse_pose(text: &str) -> Result<SensorPose> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--lidar-pose {text:?}: expected x_m,y_m,yaw_rad"))?;
+    let [x_m, y_m, yaw_rad] = v[..] else {
+        anyhow::bail!("--lidar-pose {text:?}: expected three numbers x_m,y_m,yaw_rad");
+    };
+    anyhow::ensure!(
+        v.iter().all(|x| x.is_finite()),
+        "--lidar-pose {text:?}: numbers must be finite"
+    );
+    Ok(SensorPose { x_m, y_m, yaw_rad })
 }

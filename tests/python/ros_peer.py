@@ -108,12 +108,13 @@ def stamp_us(stamp):
     return stamp.secs * 1_000_000 + stamp.nsecs // 1000
 
 
-def rec_scan(msg, pose=(0.0, 0.0, 0.0)):
+def rec_scan(msg):
+    """Scan record; the node passes no pose (the controller uses its calibrated [lidar] pose)."""
     out = struct.pack("<qddffI", stamp_us(msg.header.stamp), f32(msg.angle_min), f32(msg.angle_increment),
                       msg.range_min, msg.range_max, len(msg.ranges))
     out += struct.pack(f"<{len(msg.ranges)}f", *msg.ranges)
     out += struct.pack("<I", len(msg.intensities)) + struct.pack(f"<{len(msg.intensities)}f", *msg.intensities)
-    return out + struct.pack("<ddd", *pose)
+    return out + struct.pack("<Bddd", 0, 0.0, 0.0, 0.0)
 
 
 def rec_frame(stamp, w, h, data):

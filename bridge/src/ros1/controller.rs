@@ -10,15 +10,16 @@ use agrinav_controller::step::{Controller, Inputs, Odometry, Outputs, ScanInput,
 pub struct ControllerBrain {
     controller: Controller,
     out: Outputs,
-    lidar_pose: SensorPose,
+    lidar_pose: Option<SensorPose>,
     obstacles: Vec<ObstacleMarker>,
 }
 
 impl ControllerBrain {
-    /// A brain over a controller built from `cfg`, with the LiDAR mounted at `lidar_pose`.
+    /// A brain over a controller built from `cfg`, with the LiDAR mounted at `lidar_pose`
+    /// (`None`: the calibrated pose of the config's `[lidar]` section).
     pub fn new(
         cfg: Config,
-        lidar_pose: SensorPose,
+        lidar_pose: Option<SensorPose>,
     ) -> Result<Self, agrinav_controller::ConfigError> {
         Ok(ControllerBrain {
             controller: Controller::new(cfg)?,
