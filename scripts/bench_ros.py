@@ -79,14 +79,14 @@ def main():
         node = start([a.bin, "ros", "--print-counters"], "agrinav")
         time.sleep(1.5)
         c0, t0 = cpu_s(node.pid), time.monotonic()
-        subprocess.run(["/usr/bin/python3", PEER, "bench", "--out", tmp / "agrinav.json", "--seconds", a.seconds],
+        subprocess.run(["/usr/bin/python3", PEER, "bench", "--out", tmp / "agrinav.json", "--seconds", str(a.seconds)],
                        env=env, check=True, timeout=a.seconds + 60)
         cpu = (cpu_s(node.pid) - c0) / (time.monotonic() - t0)
         stop(node)
         d = json.load(open(tmp / "agrinav.json"))
         results["agrinav"] = dict(summary(d["latency_s"]), scans=d["scans"], cpu_s_per_s=cpu)
         subprocess.run(["/usr/bin/python3", PEER, "bench", "--relay", "--out", tmp / "relay.json", "--seconds",
-                        a.seconds], env=env, check=True, timeout=a.seconds + 60)
+                        str(a.seconds)], env=env, check=True, timeout=a.seconds + 60)
         d = json.load(open(tmp / "relay.json"))
         results["rospy_relay"] = dict(summary(d["latency_s"]), scans=d["scans"])
     finally:

@@ -200,12 +200,16 @@ def test_node_reconnects_after_the_master_restarts_and_stops_with_zero(ros, tmp_
         time.sleep(0.3)
     out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
     ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 10, "--camera", "none"], "peer")
-    counters = stop_agrinav(ros, node)
-    assert counters["reconnects"] >= 1
     assert contains_run(json.loads(out.read_text())["cmd_vel"], expected_cmds(rec))
-    # stopping sends a final zero (the last /cmd_vel any subscriber saw): checked in the bag test's
-    # first run too; here via the counters' absence of publish errors
-    assert counters["publish_errors"] == 0
+    # stopping: a last zero /cmd_vel and a "shutdown" status reach a subscriber before unregistering
+    collector = ros.start([ROS_PY, PEER, "collect", "--out", tmp_path / "end.json", "--seconds", 5], "collect")
+    time.sleep(2.5)
+    counters = stop_agrinav(ros, node)
+    assert collector.wait(timeout=30) == 0, ros.log("collect")
+    end = json.loads((tmp_path / "end.json").read_text())
+    assert end["cmd_vel"][-1] == [0.0, 0.0]
+    assert end["status"][-1]["mode"] == "shutdown"
+    assert counters["reconnects"] >= 1 and counters["publish_errors"] == 0
 
 
 def test_roslaunch_starts_the_node_with_its_arguments(ros, tmp_path):

@@ -271,17 +271,29 @@ impl Session {
         })
     }
 
-    /// True while the master still lists this node (false after a master restart).
-    async fn registered(&self) -> bool {
-        matches!(
-            tokio::time::timeout(
-                Duration::from_millis(500),
-                self.master.lookup_node(&self.node_name)
-            )
-            .await,
-            Ok(Ok(_))
-        )
+    /// Whether the master still lists this node.
+    async fn master_state(&self) -> MasterState {
+        let timeout = Duration::from_millis(500);
+        match tokio::time::timeout(timeout, self.master.lookup_node(&self.node_name)).await {
+            Ok(Ok(_)) => MasterState::Registered,
+            _ => match tokio::time::timeout(timeout, self.master.get_uri()).await {
+                Ok(Ok(_)) => MasterState::Forgotten,
+                _ => MasterState::Down,
+            },
+        }
     }
+}
+
+/// What the periodic master check found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum MasterState {
+    /// The master knows this node.
+    Registered,
+    /// A master answers but does not know this node: it restarted, so register again.
+    Forgotten,
+    /// No master answers: keep the existing peer connections (ROS 1 topics work without the
+    /// master once connected) and check again later.
+    Down,
 }
 
 /// Waits for the next message of an optional subscription (forever when absent or closed);
@@ -527,7 +539,7 @@ impl<B: Brain> State<B> {
     }
 }
 
-/// Connects, retrying every second until `deadline`.
+/// Connects, retrying every second until `deadline` (none: forever).
 async fn connect(s: &NodeSettings, deadline: Option<Instant>) -> Option<Session> {
     loop {
         match Session::open(s).await {
@@ -646,17 +658,18 @@ async fn run_async<B: Brain>(settings: NodeSettings, brain: B) -> Result<Counter
                 }
                 if last_master_check.elapsed() >= Duration::from_millis(settings.master_check_ms) {
                     last_master_check = Instant::now();
-                    if !session.registered().await {
-                        eprintln!("agrinav ros: master lost or restarted; reconnecting");
+                    if session.master_state().await == MasterState::Forgotten {
+                        eprintln!("agrinav ros: the master restarted; registering again");
                         // Stop the robot through the existing peer connections first.
                         state.zero(&session).await;
-                        drop(session);
-                        match connect(&settings, stop_at).await {
-                            Some(s) => session = s,
-                            None => return Ok(state.counters),
+                        match Session::open(&settings).await {
+                            Ok(s) => {
+                                session = s;
+                                state.counters.reconnects += 1;
+                                eprintln!("agrinav ros: registered again");
+                            }
+                            Err(e) => eprintln!("agrinav ros: registering again failed ({e}); retrying"),
                         }
-                        state.counters.reconnects += 1;
-                        eprintln!("agrinav ros: reconnected");
                     }
                 }
             }
