@@ -4,3 +4,6 @@ pub mod calibrate;
 pub mod common;
 pub mod config;
 pub mod inspect;
+pub mod inspect_image;
+pub mod rplidar;
+pub mod step;
