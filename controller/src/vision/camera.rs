@@ -673,8 +673,8 @@ impl CameraConfig {
 }
 
 /// A precomputed map that undistorts whole frames: for each pixel of the undistorted output
-/// (same intrinsics, no distortion) the source position in the distorted input, as 16.16 fixed
-/// point, applied with bilinear interpolation in integer arithmetic (deterministic).
+/// (same intrinsics, no distortion) the source position in the distorted input in 1/256 px,
+/// applied with bilinear interpolation in integer arithmetic (deterministic).
 #[derive(Debug, Clone, PartialEq)]
 pub struct UndistortMap {
     width_px: u32,
@@ -721,6 +721,9 @@ impl UndistortMap {
     /// Returns `false` (and writes nothing) if the buffers do not fit the map's size.
     pub fn remap(&self, src: &[u8], stride: usize, channels: usize, dst: &mut [u8]) -> bool {
         let (w, h) = (self.width_px as usize, self.height_px as usize);
+        if w == 0 || h == 0 || self.src.len() != w * h {
+            return false;
+        }
         let row = w * channels;
         let need = stride.saturating_mul(h - 1).saturating_add(row);
         if channels == 0 || stride < row || src.len() < need || dst.len() < row * h {
