@@ -527,12 +527,20 @@ mod tests {
             let b = run(&cfg, w, h, &mirrored);
             assert_eq!((a.pc_left, a.pc_right), (b.pc_right, b.pc_left));
             assert!((a.theta_vis_deg - (180.0 - b.theta_vis_deg)).abs() < 1e-9);
-            // The paper's table is not symmetric: find where it shows (Large, Large).
+            // Table 3 as printed is not symmetric: with the track much wider than expected both
+            // inputs are Large, rule 9 fires and the paper's table turns right (60°) on a centred
+            // track, where the symmetric default goes straight.
+            let centred = render(w, h, 0.0, 0.0, 1.0);
+            let narrow = ["vision.track_width_m=0.1"];
+            let sym = Config::default().with_overrides(&narrow).unwrap();
             let paper = Config::default()
-                .with_overrides(&["vision.rule_table=paper"])
+                .with_overrides(&["vision.track_width_m=0.1", "vision.rule_table=paper"])
                 .unwrap();
-            let p = run(&paper, w, h, &img);
-            assert!(p.track_found);
+            let s = run(&sym, w, h, &centred);
+            let p = run(&paper, w, h, &centred);
+            assert!(s.track_found && p.track_found);
+            assert!((s.theta_vis_deg - 90.0).abs() < 1.0, "{}", s.theta_vis_deg);
+            assert!(p.theta_vis_deg < 70.0, "{}", p.theta_vis_deg);
         }
     }
 
