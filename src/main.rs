@@ -24,6 +24,10 @@ enum Command {
     Inspect(cli::inspect::InspectArgs),
     /// Estimate the LiDAR pose on the robot from calibration targets (Eq. 4).
     CalibrateLidar(cli::calibrate::CalibrateArgs),
+    /// Replay a step recording through the controller and print its outputs.
+    Step(cli::step::StepArgs),
+    /// Talk to an RPLIDAR S2 on a serial port: device info, scans.
+    Rplidar(cli::rplidar::RplidarArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -42,5 +46,7 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::Config(a) => cli::config::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
         Command::CalibrateLidar(a) => cli::calibrate::run(a),
+        Command::Step(a) => cli::step::run(a),
+        Command::Rplidar(a) => cli::rplidar::run(a),
     }
 }

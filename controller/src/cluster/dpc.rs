@@ -69,8 +69,13 @@ pub fn density_order(rho: &[u32], order: &mut Vec<u32>) {
 }
 
 /// Centres, label propagation and the `min_points` filter, on a result whose `rho`, `delta_m`,
-/// `order` and `parent` are filled in. `counts` is scratch.
-pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<usize>) {
+/// `order` and `parent` are filled in. `counts` and `renumber` are scratch.
+pub fn assign_labels(
+    cfg: &ClusterConfig,
+    res: &mut DpcResult,
+    counts: &mut Vec<usize>,
+    renumber: &mut Vec<Option<u32>>,
+) {
     let n = res.rho.len();
     res.labels.clear();
     res.labels.resize(n, None);
@@ -92,7 +97,8 @@ pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<
         }
     }
     // Renumber the clusters that are big enough, in the order of their centres.
-    let mut renumber = vec![None; counts.len()];
+    renumber.clear();
+    renumber.resize(counts.len(), None);
     let mut next = 0u32;
     for &i in &res.order {
         let i = i as usize;
@@ -110,6 +116,14 @@ pub fn assign_labels(cfg: &ClusterConfig, res: &mut DpcResult, counts: &mut Vec<
     }
 }
 
+/// The bounding-box diagonal and the smallest grid cell used on it (which keeps cell coordinates
+/// far from i64 overflow for any input).
+fn extent_and_min_cell(points: &[Point2]) -> (Real, Real) {
+    let (x0, y0, x1, y1) = bounds(points);
+    let extent = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
+    (extent, if extent > 0.0 { extent * 1e-9 } else { 1.0 })
+}
+
 /// Reusable exact density-peak clustering (buffers kept between scans).
 #[derive(Debug, Clone, Default)]
 pub struct DensityPeaks {
@@ -120,6 +134,7 @@ pub struct DensityPeaks {
     pos: Vec<u32>,
     pending: Vec<u32>,
     counts: Vec<usize>,
+    renumber: Vec<Option<u32>>,
 }
 
 /// Below this many points the O(n²) scans are as fast as the grids.
@@ -134,10 +149,7 @@ impl DensityPeaks {
     /// Clusters `points` (finite, in scan order) by the definition in the module doc.
     pub fn run(&mut self, points: &[Point2], cfg: &ClusterConfig) -> &DpcResult {
         let n = points.len();
-        let (x0, y0, x1, y1) = bounds(points);
-        let extent = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
-        // Smallest cell: keeps cell coordinates far from i64 overflow for any input.
-        let min_cell = if extent > 0.0 { extent * 1e-9 } else { 1.0 };
+        let (extent, min_cell) = extent_and_min_cell(points);
         self.result.dc_m = self.cutoff(points, cfg.dc_quantile, extent, min_cell);
         let dc = self.result.dc_m;
 
@@ -147,15 +159,23 @@ impl DensityPeaks {
         rho.resize(n, 0);
         if dc > 0.0 {
             self.grid.build(points, dc.max(min_cell));
-            for (i, p) in points.iter().enumerate() {
-                let mut c = 0u32;
-                self.grid.for_each_near(p, |j| {
-                    if j as usize != i && dist(p, &points[j as usize]) < dc {
-                        c += 1;
+            let g = &self.grid;
+            let sp = g.sorted_points();
+            for c in 0..g.cell_count() {
+                let spans = g.neighbour_spans(c);
+                let (s0, e0) = g.cell_span(c);
+                for a in s0..e0 {
+                    let p = &sp[a];
+                    let mut cnt = 0u32;
+                    for &(lo, hi) in &spans {
+                        for (b, q) in sp[lo..hi].iter().enumerate() {
+                            if lo + b != a && dist(p, q) < dc {
+                                cnt += 1;
+                            }
+                        }
                     }
-                    true
-                });
-                rho[i] = c;
+                    rho[g.id(a) as usize] = cnt;
+                }
             }
         }
         density_order(&self.result.rho, &mut self.result.order);
@@ -179,14 +199,53 @@ impl DensityPeaks {
         let mut tiers_built = 0usize;
         let mut pending = std::mem::take(&mut self.pending);
         pending.clear();
-        pending.extend(self.result.order.iter().skip(1));
-        if n > SMALL {
+        if n <= SMALL || dc <= 0.0 {
+            pending.extend(self.result.order.iter().skip(1));
+        } else {
+            // Tier 0 on the ρ grid (cells of side d_c), swept cell by cell.
+            let g = &self.grid;
+            let sp = g.sorted_points();
+            let res = &mut self.result;
+            for c in 0..g.cell_count() {
+                let spans = g.neighbour_spans(c);
+                let (s0, e0) = g.cell_span(c);
+                for a in s0..e0 {
+                    let i = g.id(a) as usize;
+                    let my = self.pos[i];
+                    if my == 0 {
+                        continue;
+                    }
+                    let p = &sp[a];
+                    let mut best: Option<(Real, u32)> = None;
+                    for &(lo, hi) in &spans {
+                        for (b, q) in sp[lo..hi].iter().enumerate() {
+                            let pj = self.pos[g.id(lo + b) as usize];
+                            if pj < my {
+                                let d = dist(p, q);
+                                if d <= tier_cell && best.is_none_or(|bb| (d, pj) < bb) {
+                                    best = Some((d, pj));
+                                }
+                            }
+                        }
+                    }
+                    match best {
+                        Some((d, pj)) => {
+                            res.delta_m[i] = d;
+                            res.parent[i] = Some(res.order[pj as usize]);
+                        }
+                        None => pending.push(i as u32),
+                    }
+                }
+            }
+            tier_cell *= 4.0;
+        }
+        if n > SMALL && !pending.is_empty() {
             loop {
                 if tiers_built == self.tiers.len() {
                     self.tiers.push(CellGrid::default());
                 }
-                let grid = &mut self.tiers[tiers_built];
-                grid.build(points, tier_cell);
+                self.tiers[tiers_built].build(points, tier_cell);
+                let grid = &self.tiers[tiers_built];
                 tiers_built += 1;
                 let last = tier_cell >= extent;
                 let pos = &self.pos;
@@ -237,8 +296,14 @@ impl DensityPeaks {
             }
         }
         self.pending = pending;
-        assign_labels(cfg, &mut self.result, &mut self.counts);
+        assign_labels(cfg, &mut self.result, &mut self.counts, &mut self.renumber);
         &self.result
+    }
+
+    /// d_c alone (the exact quantile search of the module doc), for benchmarks and tools.
+    pub fn cutoff_distance(&mut self, points: &[Point2], quantile: Real) -> Real {
+        let (extent, min_cell) = extent_and_min_cell(points);
+        self.cutoff(points, quantile, extent, min_cell)
     }
 
     /// Exact d_c without the all-pairs list (see the module doc).
@@ -289,18 +354,26 @@ impl DensityPeaks {
                 r = next;
             }
             let r = chosen.or(hi).unwrap_or(extent.max(min_cell));
-            self.grid.build(points, r.max(min_cell));
-            for (i, p) in points.iter().enumerate() {
-                let pairs = &mut self.pairs;
-                self.grid.for_each_near(p, |j| {
-                    if (j as usize) > i {
-                        let d = dist(p, &points[j as usize]);
-                        if d <= r {
-                            pairs.push(d);
+            if self.grid.cell() != r.max(min_cell) {
+                self.grid.build(points, r.max(min_cell));
+            }
+            let g = &self.grid;
+            let sp = g.sorted_points();
+            for c in 0..g.cell_count() {
+                let spans = g.neighbour_spans(c);
+                let (s0, e0) = g.cell_span(c);
+                for a in s0..e0 {
+                    let p = &sp[a];
+                    for &(lo, hi) in &spans {
+                        // Each unordered pair once: the partner later in entry order.
+                        for q in &sp[lo.max(a + 1)..hi.max(a + 1)] {
+                            let d = dist(p, q);
+                            if d <= r {
+                                self.pairs.push(d);
+                            }
                         }
                     }
-                    true
-                });
+                }
             }
         }
         if self.pairs.len() <= k {
@@ -315,17 +388,25 @@ impl DensityPeaks {
     /// Number of unordered pairs with `d ≤ r`, stopping once it exceeds `cap`.
     fn count_within(&mut self, points: &[Point2], r: Real, cap: usize, min_cell: Real) -> usize {
         self.grid.build(points, r.max(min_cell));
+        let g = &self.grid;
+        let sp = g.sorted_points();
         let mut ordered = 0usize;
         let limit = 2 * cap + 2;
-        for (i, p) in points.iter().enumerate() {
-            let go_on = self.grid.for_each_near(p, |j| {
-                if j as usize != i && dist(p, &points[j as usize]) <= r {
-                    ordered += 1;
+        for c in 0..g.cell_count() {
+            let spans = g.neighbour_spans(c);
+            let (s0, e0) = g.cell_span(c);
+            for a in s0..e0 {
+                let p = &sp[a];
+                for &(lo, hi) in &spans {
+                    for (b, q) in sp[lo..hi].iter().enumerate() {
+                        if lo + b != a && dist(p, q) <= r {
+                            ordered += 1;
+                        }
+                    }
                 }
-                ordered <= limit
-            });
-            if !go_on {
-                break;
+                if ordered > limit {
+                    return ordered / 2;
+                }
             }
         }
         ordered / 2

@@ -239,6 +239,17 @@ impl LidarPipeline {
         self.planner.reset();
     }
 
+    /// The state this pipeline carries from scan to scan (the VFH+ previous direction), for the
+    /// step controller's snapshot/restore.
+    pub fn previous_direction_rad(&self) -> Option<f64> {
+        self.planner.previous_direction_rad()
+    }
+
+    /// Restores the state read with [`LidarPipeline::previous_direction_rad`].
+    pub fn set_previous_direction_rad(&mut self, previous_rad: Option<f64>) {
+        self.planner.set_previous_direction_rad(previous_rad);
+    }
+
     /// Runs the whole LiDAR pipeline on one scan.
     pub fn process(
         &mut self,
@@ -407,6 +418,39 @@ mod tests {
         }
         // Straight ahead, the nearest inflated obstacle is the (1.2, 0.35) tube's.
         assert!(out.nearest_ahead_m.unwrap() < 1.0);
+    }
+
+    #[test]
+    fn mounting_pose_moves_points_into_the_robot_frame() {
+        // LiDAR 0.2 m ahead of the robot centre, turned 90° left (Eq. 3). The robot stands at the
+        // world origin heading +x, so robot frame = world frame and the tubes must come out where
+        // they stand.
+        let mut cfg = Config::default();
+        cfg.lidar.pose_x_m = 0.2;
+        cfg.lidar.pose_y_m = 0.0;
+        cfg.lidar.pose_yaw_rad = std::f64::consts::FRAC_PI_2;
+        let tubes = &six_tubes()[..3];
+        let scan = scan_circles(
+            Point2::new(0.2, 0.0),
+            std::f64::consts::FRAC_PI_2,
+            tubes,
+            3200,
+            0.0,
+            0.0,
+            1,
+        );
+        let mut p = LidarPipeline::new(&cfg);
+        let out = p.process(&scan.view(), &PlannerRequest::default()).unwrap();
+        assert_eq!(out.obstacles.len(), 3);
+        for t in tubes {
+            assert!(
+                out.obstacles
+                    .iter()
+                    .any(|o| (o.center - t.center).norm() < 0.05),
+                "{:?}",
+                t.center
+            );
+        }
     }
 
     #[test]
