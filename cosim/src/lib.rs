@@ -5,4 +5,8 @@
 //! FMUs, and a fixed-step FMI master. It calls `agrinav-controller`'s step function exactly as the
 //! robot does; it contains no control algorithm of its own.
 //!
-//! Empty until the co-simulation issues fill it.
+//! - [`fmu`]: FMI 2.0 / 3.0 Co-Simulation shells, port lists, modelDescription.xml, packaging.
+//! - [`master`]: a fixed-step FMI co-simulation master that loads FMUs with libloading.
+
+pub mod fmu;
+pub mod master;

@@ -1,0 +1,75 @@
+//! Pointer helpers shared by the FMI 2 and FMI 3 shells: null checks and slices from C arrays,
+//! each returning a [`ShellError`] instead of dereferencing garbage.
+
+use super::instance::ShellError;
+use std::ffi::{CStr, c_char};
+
+/// `n` elements at `ptr` as a slice; `n == 0` accepts NULL.
+///
+/// # Safety
+/// When `n > 0` and `ptr` is non-null, `ptr` must point to `n` initialised `T`s that stay valid
+/// and unaliased by writers for `'a` (the FMI caller's contract for array arguments).
+pub unsafe fn slice<'a, T>(
+    func: &'static str,
+    arg: &'static str,
+    ptr: *const T,
+    n: usize,
+) -> Result<&'a [T], ShellError> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(ShellError::Null { func, arg });
+    }
+    // SAFETY: non-null and, per the caller's contract, valid for `n` reads.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+}
+
+/// `n` writable elements at `ptr`; `n == 0` accepts NULL.
+///
+/// # Safety
+/// When `n > 0` and `ptr` is non-null, `ptr` must point to `n` writable `T`s valid for `'a` and
+/// not otherwise accessed meanwhile.
+pub unsafe fn slice_mut<'a, T>(
+    func: &'static str,
+    arg: &'static str,
+    ptr: *mut T,
+    n: usize,
+) -> Result<&'a mut [T], ShellError> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if ptr.is_null() {
+        return Err(ShellError::Null { func, arg });
+    }
+    // SAFETY: non-null and, per the caller's contract, valid for `n` writes.
+    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
+}
+
+/// A NUL-terminated C string as UTF-8.
+///
+/// # Safety
+/// A non-null `ptr` must point to a NUL-terminated string valid for the call.
+pub unsafe fn string(
+    func: &'static str,
+    arg: &'static str,
+    ptr: *const c_char,
+) -> Result<String, ShellError> {
+    if ptr.is_null() {
+        return Err(ShellError::Null { func, arg });
+    }
+    // SAFETY: non-null and NUL-terminated per the caller's contract.
+    let s = unsafe { CStr::from_ptr(ptr) };
+    s.to_str()
+        .map(str::to_owned)
+        .map_err(|_| ShellError::Invalid {
+            func,
+            what: format!("argument `{arg}` is not UTF-8"),
+        })
+}
+
+/// Escapes `%` so printf-style loggers print the message verbatim, and drops NULs.
+pub fn log_text(msg: &str) -> std::ffi::CString {
+    let escaped = msg.replace('%', "%%").replace('\0', " ");
+    std::ffi::CString::new(escaped).unwrap_or_default()
+}
