@@ -20,6 +20,8 @@ struct Args {
 enum Command {
     /// Print or check the controller configuration.
     Config(cli::config::ConfigArgs),
+    /// Package the controller as an FMI 2.0/3.0 FMU, or run FMUs with agrinav's FMI master.
+    Fmu(cli::fmu::FmuArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,5 +38,6 @@ fn main() -> std::process::ExitCode {
 fn run(args: Args) -> Result<std::process::ExitCode> {
     match args.command {
         Command::Config(a) => cli::config::run(a),
+        Command::Fmu(a) => cli::fmu::run(a),
     }
 }

@@ -73,3 +73,32 @@ pub fn log_text(msg: &str) -> std::ffi::CString {
     let escaped = msg.replace('%', "%%").replace('\0', " ");
     std::ffi::CString::new(escaped).unwrap_or_default()
 }
+
+/// Most bytes an OSMP-style pointer input may describe (256 MiB).
+pub const MAX_OSMP_BYTES: usize = 1 << 28;
+
+/// The bytes an ASAM OSMP-style pointer input describes: address `hi << 32 | lo` (each an
+/// FMI Integer holding 32 bits), `size` bytes. `size == 0` means "nothing" (empty slice).
+///
+/// The FMU cannot check the address: the OSMP convention makes the master responsible for
+/// passing a buffer of `size` bytes that stays valid and unchanged until `fmi2DoStep` returns.
+///
+/// # Safety
+/// When `size > 0`, the address must point to `size` readable bytes valid for `'a`.
+pub unsafe fn osmp_bytes<'a>(lo: i32, hi: i32, size: i32) -> Result<&'a [u8], String> {
+    if size == 0 {
+        return Ok(&[]);
+    }
+    let n = usize::try_from(size).map_err(|_| format!("camera.size is negative ({size})"))?;
+    if n > MAX_OSMP_BYTES {
+        return Err(format!("camera.size {n} exceeds {MAX_OSMP_BYTES} bytes"));
+    }
+    let addr = (u64::from(hi as u32) << 32) | u64::from(lo as u32);
+    if addr == 0 {
+        return Err("camera.size is set but camera.base.lo/hi is a NULL address".into());
+    }
+    let ptr = addr as usize as *const u8;
+    // SAFETY: OSMP contract (above): the master owns `size` readable bytes at this address for
+    // the duration of the step; it is non-null and `n` is bounded.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+}
