@@ -190,7 +190,8 @@ def test_fmpy_fmu3slave_arrays_and_binary_match_direct_step(fmus, reference, tmp
 
 def test_fmu2_refuses_misuse_through_fmpy_with_logged_errors(fmus, tmp_path):
     from fmpy import calloc, extract, free
-    from fmpy.fmi2 import (FMICallException, FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                            fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
     path = str(fmus[2])

@@ -155,7 +155,7 @@ fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports, Vec<C
     }
     let fmi3 = version == FmiVersion::Fmi3;
     let mut l = PortList::new(version);
-    let mut add = |l: &mut PortList, spec: PortSpec| -> Result<Slot, ModelError> {
+    let add = |l: &mut PortList, spec: PortSpec| -> Result<Slot, ModelError> {
         let vr = l.add(spec)?;
         Ok(slot_of(l, vr))
     };

@@ -11,6 +11,7 @@
 pub mod ffi;
 pub mod fmi2;
 pub mod fmi3;
+pub mod controller;
 pub mod instance;
 pub mod model;
 pub mod model_description;
