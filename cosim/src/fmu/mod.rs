@@ -20,4 +20,4 @@ pub mod ports;
 pub mod values;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

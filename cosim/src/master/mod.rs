@@ -80,3 +80,6 @@ pub enum MasterError {
     #[error("system: {0}")]
     System(String),
 }
+
+#[cfg(test)]
+mod tests;
