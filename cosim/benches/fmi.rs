@@ -29,7 +29,11 @@ fn ranges(k: usize) -> Vec<f32> {
     (0..BEAMS)
         .map(|i| {
             let a = -std::f64::consts::PI + i as f64 * std::f64::consts::TAU / BEAMS as f64;
-            let d = if a.abs() < 0.15 { 1.5 + 0.01 * (k % 10) as f64 } else { 4.0 + a.cos() };
+            let d = if a.abs() < 0.15 {
+                1.5 + 0.01 * (k % 10) as f64
+            } else {
+                4.0 + a.cos()
+            };
             d as f32
         })
         .collect()
@@ -51,39 +55,119 @@ fn vr(ports: &agrinav_cosim::fmu::ports::PortList, n: &str) -> u32 {
 
 impl Fmu2 {
     fn new() -> Fmu2 {
-        let layout = Layout { beams: BEAMS, obstacles: 8 };
+        let layout = Layout {
+            beams: BEAMS,
+            obstacles: 8,
+        };
         let ports = ControllerModel::ports(FmiVersion::Fmi2, &layout).unwrap();
-        let guid = CString::new(instantiation_token::<ControllerModel>(FmiVersion::Fmi2, &layout).unwrap()).unwrap();
+        let guid = CString::new(
+            instantiation_token::<ControllerModel>(FmiVersion::Fmi2, &layout).unwrap(),
+        )
+        .unwrap();
         // SAFETY: valid strings, no callbacks.
-        let c = unsafe { fmi2::instantiate::<ControllerModel>(c"b".as_ptr(), fmi2::FMI2_COSIMULATION, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0) };
+        let c = unsafe {
+            fmi2::instantiate::<ControllerModel>(
+                c"b".as_ptr(),
+                fmi2::FMI2_COSIMULATION,
+                guid.as_ptr(),
+                std::ptr::null(),
+                std::ptr::null(),
+                0,
+                0,
+            )
+        };
         assert!(!c.is_null());
         // SAFETY: live instance.
         unsafe {
-            assert_eq!(fmi2::setup_experiment::<ControllerModel>(c, 0, 0.0, 0.0, 0, 0.0), 0);
+            assert_eq!(
+                fmi2::setup_experiment::<ControllerModel>(c, 0, 0.0, 0.0, 0, 0.0),
+                0
+            );
             assert_eq!(fmi2::enter_initialization_mode::<ControllerModel>(c), 0);
             assert_eq!(fmi2::exit_initialization_mode::<ControllerModel>(c), 0);
         }
         Fmu2 {
             c,
-            range_vrs: (0..BEAMS).map(|i| vr(&ports, &format!("scan.range[{i}]"))).collect(),
-            scalar_vrs: ["scan.angle_min", "scan.angle_increment", "odometry.v", "odometry.yaw_rate"].map(|n| vr(&ports, n)),
+            range_vrs: (0..BEAMS)
+                .map(|i| vr(&ports, &format!("scan.range[{i}]")))
+                .collect(),
+            scalar_vrs: [
+                "scan.angle_min",
+                "scan.angle_increment",
+                "odometry.v",
+                "odometry.yaw_rate",
+            ]
+            .map(|n| vr(&ports, n)),
             bool_vrs: ["scan.valid", "odometry.valid"].map(|n| vr(&ports, n)),
-            out_real: ["v", "omega", "wheel.left", "wheel.right", "wheel.left_rpm", "wheel.right_rpm"].map(|n| vr(&ports, n)),
+            out_real: [
+                "v",
+                "omega",
+                "wheel.left",
+                "wheel.right",
+                "wheel.left_rpm",
+                "wheel.right_rpm",
+            ]
+            .map(|n| vr(&ports, n)),
             out_int: ["mode", "reason", "faults", "safety"].map(|n| vr(&ports, n)),
             t: 0.0,
         }
     }
 
     fn step(&mut self, r: &[f64], out: &mut [f64; 6], ints: &mut [i32; 4]) {
-        let scalars = [-std::f64::consts::PI, std::f64::consts::TAU / BEAMS as f64, 0.2, 0.0];
+        let scalars = [
+            -std::f64::consts::PI,
+            std::f64::consts::TAU / BEAMS as f64,
+            0.2,
+            0.0,
+        ];
         // SAFETY: live instance; every buffer matches its VR count.
         unsafe {
-            assert_eq!(fmi2::set_real::<ControllerModel>(self.c, self.range_vrs.as_ptr(), BEAMS, r.as_ptr()), 0);
-            assert_eq!(fmi2::set_real::<ControllerModel>(self.c, self.scalar_vrs.as_ptr(), 4, scalars.as_ptr()), 0);
-            assert_eq!(fmi2::set_boolean::<ControllerModel>(self.c, self.bool_vrs.as_ptr(), 2, [1, 1].as_ptr()), 0);
+            assert_eq!(
+                fmi2::set_real::<ControllerModel>(
+                    self.c,
+                    self.range_vrs.as_ptr(),
+                    BEAMS,
+                    r.as_ptr()
+                ),
+                0
+            );
+            assert_eq!(
+                fmi2::set_real::<ControllerModel>(
+                    self.c,
+                    self.scalar_vrs.as_ptr(),
+                    4,
+                    scalars.as_ptr()
+                ),
+                0
+            );
+            assert_eq!(
+                fmi2::set_boolean::<ControllerModel>(
+                    self.c,
+                    self.bool_vrs.as_ptr(),
+                    2,
+                    [1, 1].as_ptr()
+                ),
+                0
+            );
             assert_eq!(fmi2::do_step::<ControllerModel>(self.c, self.t, H_S, 1), 0);
-            assert_eq!(fmi2::get_real::<ControllerModel>(self.c, self.out_real.as_ptr(), 6, out.as_mut_ptr()), 0);
-            assert_eq!(fmi2::get_integer::<ControllerModel>(self.c, self.out_int.as_ptr(), 4, ints.as_mut_ptr()), 0);
+            assert_eq!(
+                fmi2::get_real::<ControllerModel>(
+                    self.c,
+                    self.out_real.as_ptr(),
+                    6,
+                    out.as_mut_ptr()
+                ),
+                0
+            );
+            assert_eq!(
+                fmi2::get_integer::<ControllerModel>(
+                    self.c,
+                    self.out_int.as_ptr(),
+                    4,
+                    ints.as_mut_ptr()
+                ),
+                0
+            );
         }
         self.t += H_S;
     }
@@ -101,39 +185,132 @@ struct Fmu3 {
 
 impl Fmu3 {
     fn new() -> Fmu3 {
-        let layout = Layout { beams: BEAMS, obstacles: 8 };
+        let layout = Layout {
+            beams: BEAMS,
+            obstacles: 8,
+        };
         let ports = ControllerModel::ports(FmiVersion::Fmi3, &layout).unwrap();
-        let token = CString::new(instantiation_token::<ControllerModel>(FmiVersion::Fmi3, &layout).unwrap()).unwrap();
+        let token = CString::new(
+            instantiation_token::<ControllerModel>(FmiVersion::Fmi3, &layout).unwrap(),
+        )
+        .unwrap();
         // SAFETY: valid strings, no callback.
-        let c = unsafe { fmi3::instantiate_co_simulation::<ControllerModel>(c"b".as_ptr(), token.as_ptr(), std::ptr::null(), false, false, false, false, std::ptr::null_mut(), None) };
+        let c = unsafe {
+            fmi3::instantiate_co_simulation::<ControllerModel>(
+                c"b".as_ptr(),
+                token.as_ptr(),
+                std::ptr::null(),
+                false,
+                false,
+                false,
+                false,
+                std::ptr::null_mut(),
+                None,
+            )
+        };
         assert!(!c.is_null());
         // SAFETY: live instance.
         unsafe {
-            assert_eq!(fmi3::enter_initialization_mode::<ControllerModel>(c, false, 0.0, 0.0, false, 0.0), 0);
-            assert_eq!(fmi3::lifecycle::<ControllerModel>(c, "ExitInitializationMode"), 0);
+            assert_eq!(
+                fmi3::enter_initialization_mode::<ControllerModel>(c, false, 0.0, 0.0, false, 0.0),
+                0
+            );
+            assert_eq!(
+                fmi3::lifecycle::<ControllerModel>(c, "ExitInitializationMode"),
+                0
+            );
         }
         Fmu3 {
             c,
             range_vr: [vr(&ports, "scan.range")],
-            scalar_vrs: ["scan.angle_min", "scan.angle_increment", "odometry.v", "odometry.yaw_rate"].map(|n| vr(&ports, n)),
+            scalar_vrs: [
+                "scan.angle_min",
+                "scan.angle_increment",
+                "odometry.v",
+                "odometry.yaw_rate",
+            ]
+            .map(|n| vr(&ports, n)),
             bool_vrs: ["scan.valid", "odometry.valid"].map(|n| vr(&ports, n)),
-            out_real: ["v", "omega", "wheel.left", "wheel.right", "wheel.left_rpm", "wheel.right_rpm"].map(|n| vr(&ports, n)),
+            out_real: [
+                "v",
+                "omega",
+                "wheel.left",
+                "wheel.right",
+                "wheel.left_rpm",
+                "wheel.right_rpm",
+            ]
+            .map(|n| vr(&ports, n)),
             out_int: ["mode", "reason", "faults", "safety"].map(|n| vr(&ports, n)),
             t: 0.0,
         }
     }
 
     fn step(&mut self, r: &[f64], out: &mut [f64; 6], ints: &mut [i32; 4]) {
-        let scalars = [-std::f64::consts::PI, std::f64::consts::TAU / BEAMS as f64, 0.2, 0.0];
+        let scalars = [
+            -std::f64::consts::PI,
+            std::f64::consts::TAU / BEAMS as f64,
+            0.2,
+            0.0,
+        ];
         let (mut a, mut b, mut c, mut last) = (false, false, false, 0.0);
         // SAFETY: live instance; every buffer matches its element count.
         unsafe {
-            assert_eq!(fmi3::set_float64::<ControllerModel>(self.c, self.range_vr.as_ptr(), 1, r.as_ptr(), BEAMS), 0);
-            assert_eq!(fmi3::set_float64::<ControllerModel>(self.c, self.scalar_vrs.as_ptr(), 4, scalars.as_ptr(), 4), 0);
-            assert_eq!(fmi3::set_boolean::<ControllerModel>(self.c, self.bool_vrs.as_ptr(), 2, [1u8, 1].as_ptr(), 2), 0);
-            assert_eq!(fmi3::do_step::<ControllerModel>(self.c, self.t, H_S, true, &mut a, &mut b, &mut c, &mut last), 0);
-            assert_eq!(fmi3::get_float64::<ControllerModel>(self.c, self.out_real.as_ptr(), 6, out.as_mut_ptr(), 6), 0);
-            assert_eq!(fmi3::get_int32::<ControllerModel>(self.c, self.out_int.as_ptr(), 4, ints.as_mut_ptr(), 4), 0);
+            assert_eq!(
+                fmi3::set_float64::<ControllerModel>(
+                    self.c,
+                    self.range_vr.as_ptr(),
+                    1,
+                    r.as_ptr(),
+                    BEAMS
+                ),
+                0
+            );
+            assert_eq!(
+                fmi3::set_float64::<ControllerModel>(
+                    self.c,
+                    self.scalar_vrs.as_ptr(),
+                    4,
+                    scalars.as_ptr(),
+                    4
+                ),
+                0
+            );
+            assert_eq!(
+                fmi3::set_boolean::<ControllerModel>(
+                    self.c,
+                    self.bool_vrs.as_ptr(),
+                    2,
+                    [1u8, 1].as_ptr(),
+                    2
+                ),
+                0
+            );
+            assert_eq!(
+                fmi3::do_step::<ControllerModel>(
+                    self.c, self.t, H_S, true, &mut a, &mut b, &mut c, &mut last
+                ),
+                0
+            );
+            assert_eq!(
+                fmi3::get_float64::<ControllerModel>(
+                    self.c,
+                    self.out_real.as_ptr(),
+                    6,
+                    out.as_mut_ptr(),
+                    6
+                ),
+                0
+            );
+            assert_eq!(
+                fmi3::get_int32::<ControllerModel>(
+                    self.c,
+                    self.out_int.as_ptr(),
+                    4,
+                    ints.as_mut_ptr(),
+                    4
+                ),
+                0
+            );
         }
         self.t += H_S;
     }
@@ -163,7 +340,10 @@ impl Direct {
                 sensor_pose: SensorPose::default(),
             }),
             frame: None,
-            odometry: Some(Odometry { v_mps: 0.2, yaw_rate_radps: 0.0 }),
+            odometry: Some(Odometry {
+                v_mps: 0.2,
+                yaw_rate_radps: 0.0,
+            }),
         };
         self.ctrl.step_into(&inputs, &mut self.out);
         self.k += 1;
@@ -172,26 +352,52 @@ impl Direct {
 
 fn scans() -> (Vec<Vec<f32>>, Vec<Vec<f64>>) {
     let f: Vec<Vec<f32>> = (0..10).map(ranges).collect();
-    let d = f.iter().map(|r| r.iter().map(|x| f64::from(*x)).collect()).collect();
+    let d = f
+        .iter()
+        .map(|r| r.iter().map(|x| f64::from(*x)).collect())
+        .collect();
     (f, d)
 }
 
 fn bench(c: &mut Criterion) {
     let (f32s, f64s) = scans();
-    let mut direct = Direct { ctrl: Controller::new(Config::default()).unwrap(), out: Outputs::default(), k: 0 };
+    let mut direct = Direct {
+        ctrl: Controller::new(Config::default()).unwrap(),
+        out: Outputs::default(),
+        k: 0,
+    };
     let mut f2 = Fmu2::new();
     let mut f3 = Fmu3::new();
     let (mut o, mut i) = ([0.0; 6], [0; 4]);
     let mut g = c.benchmark_group("step_720_beams");
     let mut n = 0usize;
-    g.bench_function("direct_rust", |b| b.iter(|| { n += 1; direct.step(black_box(&f32s[n % 10])) }));
-    g.bench_function("fmi2_shell", |b| b.iter(|| { n += 1; f2.step(black_box(&f64s[n % 10]), &mut o, &mut i) }));
-    g.bench_function("fmi3_shell", |b| b.iter(|| { n += 1; f3.step(black_box(&f64s[n % 10]), &mut o, &mut i) }));
+    g.bench_function("direct_rust", |b| {
+        b.iter(|| {
+            n += 1;
+            direct.step(black_box(&f32s[n % 10]))
+        })
+    });
+    g.bench_function("fmi2_shell", |b| {
+        b.iter(|| {
+            n += 1;
+            f2.step(black_box(&f64s[n % 10]), &mut o, &mut i)
+        })
+    });
+    g.bench_function("fmi3_shell", |b| {
+        b.iter(|| {
+            n += 1;
+            f3.step(black_box(&f64s[n % 10]), &mut o, &mut i)
+        })
+    });
     g.finish();
 
     // Median / p99 of single steps, interleaved so machine load hits all paths alike.
     let reps = 3000;
-    let (mut td, mut t2, mut t3) = (Vec::with_capacity(reps), Vec::with_capacity(reps), Vec::with_capacity(reps));
+    let (mut td, mut t2, mut t3) = (
+        Vec::with_capacity(reps),
+        Vec::with_capacity(reps),
+        Vec::with_capacity(reps),
+    );
     for k in 0..reps {
         let s = Instant::now();
         direct.step(black_box(&f32s[k % 10]));
@@ -212,8 +418,18 @@ fn bench(c: &mut Criterion) {
     let (m3, p3) = (q(&mut t3, 0.5), q(&mut t3, 0.99));
     println!("single steps ({reps}), 720 beams: median / p99 in µs");
     println!("  direct Rust step  {:8.2} / {:8.2}", dm / 1e3, d99 / 1e3);
-    println!("  FMI 2 shell       {:8.2} / {:8.2}   overhead median {:.2} µs", m2 / 1e3, p2 / 1e3, (m2 - dm) / 1e3);
-    println!("  FMI 3 shell       {:8.2} / {:8.2}   overhead median {:.2} µs", m3 / 1e3, p3 / 1e3, (m3 - dm) / 1e3);
+    println!(
+        "  FMI 2 shell       {:8.2} / {:8.2}   overhead median {:.2} µs",
+        m2 / 1e3,
+        p2 / 1e3,
+        (m2 - dm) / 1e3
+    );
+    println!(
+        "  FMI 3 shell       {:8.2} / {:8.2}   overhead median {:.2} µs",
+        m3 / 1e3,
+        p3 / 1e3,
+        (m3 - dm) / 1e3
+    );
     // SAFETY: live instances, freed once.
     unsafe {
         fmi2::free_instance::<ControllerModel>(f2.c);
@@ -225,5 +441,58 @@ criterion_group!(benches, bench);
 
 fn main() {
     benches();
+    master_rtf();
     Criterion::default().configure_from_args().final_summary();
+}
+
+/// The master's real-time factor: agrinav's master running the release controller FMU (FMI 2,
+/// 720 beams, a fixed scan as start values) for 60 s of simulated time. Needs
+/// `target/release/libagrinav.so` (`cargo build --release -p agrinav-fmu`); skipped otherwise.
+fn master_rtf() {
+    use agrinav_cosim::fmu::controller::fmu_archive;
+    use agrinav_cosim::master::{System, SystemFile};
+    let lib =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/release/libagrinav.so");
+    let Ok(bytes) = std::fs::read(&lib) else {
+        println!(
+            "master RTF: {} missing (cargo build --release -p agrinav-fmu)",
+            lib.display()
+        );
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("agrinav-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fmu = dir.join("agrinav.fmu");
+    let layout = Layout {
+        beams: BEAMS,
+        obstacles: 8,
+    };
+    std::fs::write(
+        &fmu,
+        fmu_archive(FmiVersion::Fmi2, &layout, &bytes).unwrap(),
+    )
+    .unwrap();
+    let r = ranges(0);
+    let mut start = String::from("\"scan.valid\" = true\n\"odometry.valid\" = true\n");
+    for (i, x) in r.iter().enumerate() {
+        start.push_str(&format!("\"scan.range[{i}]\" = {:?}\n", f64::from(*x)));
+    }
+    let text = format!(
+        "step_s = 0.1\nstop_s = 60.0\n[[fmu]]\nname = \"c\"\npath = \"{}\"\n[fmu.start]\n{start}[record]\nsignals = [\"c.v\", \"c.omega\", \"c.mode\"]\n",
+        fmu.display()
+    );
+    let file: SystemFile = toml::from_str(&text).unwrap();
+    let mut sys = System::load(file, &dir).unwrap();
+    let t = Instant::now();
+    let rec = sys.run().unwrap();
+    let wall = t.elapsed().as_secs_f64();
+    println!(
+        "master RTF: 600 steps (60 s simulated) in {:.3} s wall -> real-time factor {:.0} ({:.1} µs per step incl. recording)",
+        wall,
+        60.0 / wall,
+        wall / 600.0 * 1e6
+    );
+    assert_eq!(rec.time_s.len(), 601);
+    drop(sys);
+    let _ = std::fs::remove_dir_all(&dir);
 }

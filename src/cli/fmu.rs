@@ -70,31 +70,56 @@ fn locate_library() -> Result<PathBuf> {
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let profile = dir.file_name().and_then(|n| n.to_str()).unwrap_or("debug");
-    let target = dir.parent().context("executable is not in a cargo target directory")?;
+    let target = dir
+        .parent()
+        .context("executable is not in a cargo target directory")?;
     if !root.join("Cargo.toml").is_file() {
-        bail!("{} is missing and no source tree to build it from; pass --lib", lib.display());
+        bail!(
+            "{} is missing and no source tree to build it from; pass --lib",
+            lib.display()
+        );
     }
     let profile_arg = if profile == "debug" { "dev" } else { profile };
-    let status = std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-        .args(["build", "--quiet", "-p", "agrinav-fmu", "--profile", profile_arg, "--target-dir"])
-        .arg(target)
-        .current_dir(root)
-        .status()
-        .context("running cargo to build the FMU library")?;
+    let status =
+        std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+            .args([
+                "build",
+                "--quiet",
+                "-p",
+                "agrinav-fmu",
+                "--profile",
+                profile_arg,
+                "--target-dir",
+            ])
+            .arg(target)
+            .current_dir(root)
+            .status()
+            .context("running cargo to build the FMU library")?;
     if !status.success() || !lib.is_file() {
-        bail!("cargo build -p agrinav-fmu did not produce {}", lib.display());
+        bail!(
+            "cargo build -p agrinav-fmu did not produce {}",
+            lib.display()
+        );
     }
     Ok(lib)
 }
 
 fn build(b: BuildArgs) -> Result<std::process::ExitCode> {
-    let version = if b.fmi == 3 { FmiVersion::Fmi3 } else { FmiVersion::Fmi2 };
-    let layout = Layout { beams: b.beams, obstacles: b.obstacles };
+    let version = if b.fmi == 3 {
+        FmiVersion::Fmi3
+    } else {
+        FmiVersion::Fmi2
+    };
+    let layout = Layout {
+        beams: b.beams,
+        obstacles: b.obstacles,
+    };
     let lib_path = match b.lib {
         Some(p) => p,
         None => locate_library()?,
     };
-    let library = std::fs::read(&lib_path).with_context(|| format!("reading {}", lib_path.display()))?;
+    let library =
+        std::fs::read(&lib_path).with_context(|| format!("reading {}", lib_path.display()))?;
     let bytes = fmu_archive(version, &layout, &library)?;
     std::fs::write(&b.out, &bytes).with_context(|| format!("writing {}", b.out.display()))?;
     eprintln!(
@@ -111,7 +136,9 @@ fn build(b: BuildArgs) -> Result<std::process::ExitCode> {
 
 fn run_system(r: RunArgs) -> Result<std::process::ExitCode> {
     let mut system = System::from_file(&r.system)?;
+    let wall = std::time::Instant::now();
     let result = system.run();
+    let wall_s = wall.elapsed().as_secs_f64();
     for s in system.slaves() {
         if let Ok(log) = s.log.lock() {
             for line in log.iter() {
@@ -120,6 +147,13 @@ fn run_system(r: RunArgs) -> Result<std::process::ExitCode> {
         }
     }
     let rec = result?;
+    let simulated_s =
+        rec.time_s.last().copied().unwrap_or(0.0) - rec.time_s.first().copied().unwrap_or(0.0);
+    eprintln!(
+        "simulated {simulated_s:.3} s in {wall_s:.3} s wall ({} steps, real-time factor {:.1})",
+        rec.time_s.len().saturating_sub(1),
+        simulated_s / wall_s.max(1e-9)
+    );
     let csv = rec.to_csv();
     match r.out {
         Some(p) => std::fs::write(&p, csv).with_context(|| format!("writing {}", p.display()))?,

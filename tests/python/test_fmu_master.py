@@ -77,7 +77,8 @@ def test_master_runs_pythonfmu_plant_with_controller_fmu(tmp_path, plant_fmu):
         faults = int(rec["controller.faults"][k])
         assert faults & SCAN_MISSING == 0, (k, faults)
         assert faults & CAMERA_MISSING, (k, faults)
-    assert "status" not in proc.stdout
+    assert "real-time factor" in proc.stderr
+    assert "status 3" not in proc.stderr and "status 4" not in proc.stderr, proc.stderr
 
 
 def test_master_without_scan_wiring_reports_scan_missing(tmp_path, plant_fmu):

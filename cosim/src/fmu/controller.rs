@@ -146,12 +146,21 @@ fn slot_of(ports: &PortList, vr: u32) -> Slot {
 }
 
 /// Builds the port list and the slot table together (one source for both).
-fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports, Vec<ConfigLeaf>), ModelError> {
+fn build(
+    version: FmiVersion,
+    layout: &Layout,
+) -> Result<(PortList, Ports, Vec<ConfigLeaf>), ModelError> {
     if layout.beams == 0 || layout.beams > MAX_BEAMS {
-        return Err(ModelError::Parameter(format!("beams must be in 1..={MAX_BEAMS}, got {}", layout.beams)));
+        return Err(ModelError::Parameter(format!(
+            "beams must be in 1..={MAX_BEAMS}, got {}",
+            layout.beams
+        )));
     }
     if layout.obstacles > MAX_OBSTACLES {
-        return Err(ModelError::Parameter(format!("obstacles must be <= {MAX_OBSTACLES}, got {}", layout.obstacles)));
+        return Err(ModelError::Parameter(format!(
+            "obstacles must be <= {MAX_OBSTACLES}, got {}",
+            layout.obstacles
+        )));
     }
     let fmi3 = version == FmiVersion::Fmi3;
     let mut l = PortList::new(version);
@@ -162,10 +171,19 @@ fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports, Vec<C
     let real = |x: f64| Start::Real(vec![x]);
     let int = |x: i32| Start::Integer(vec![x]);
     let boolean = |x: bool| Start::Boolean(vec![x]);
-    let par = |name: &str, start: Start, d: &str| PortSpec::parameter(name, Variability::Tunable, start, d);
+    let par = |name: &str, start: Start, d: &str| {
+        PortSpec::parameter(name, Variability::Tunable, start, d)
+    };
 
-    let config_toml = add(&mut l, PortSpec::parameter("config.toml", Variability::Fixed, Start::String(String::new()),
-        "Whole controller configuration as TOML (empty: defaults); config.* parameters override it"))?;
+    let config_toml = add(
+        &mut l,
+        PortSpec::parameter(
+            "config.toml",
+            Variability::Fixed,
+            Start::String(String::new()),
+            "Whole controller configuration as TOML (empty: defaults); config.* parameters override it",
+        ),
+    )?;
     let mut leaves = Vec::new();
     for (key, v) in config_leaves() {
         let start = match v {
@@ -174,101 +192,407 @@ fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports, Vec<C
             toml::Value::Boolean(b) => boolean(b),
             _ => continue,
         };
-        let slot = add(&mut l, par(&format!("config.{key}"), start, &format!("Config `{key}`")))?;
+        let slot = add(
+            &mut l,
+            par(&format!("config.{key}"), start, &format!("Config `{key}`")),
+        )?;
         leaves.push(ConfigLeaf { key, slot });
     }
-    let range_min = add(&mut l, par("scan.range_min", real(0.05), "Smallest valid range (RPLIDAR S2: 0.05 m)").unit("m"))?;
-    let range_max = add(&mut l, par("scan.range_max", real(30.0), "Largest valid range (RPLIDAR S2: 30 m)").unit("m"))?;
+    let range_min = add(
+        &mut l,
+        par(
+            "scan.range_min",
+            real(0.05),
+            "Smallest valid range (RPLIDAR S2: 0.05 m)",
+        )
+        .unit("m"),
+    )?;
+    let range_max = add(
+        &mut l,
+        par(
+            "scan.range_max",
+            real(30.0),
+            "Largest valid range (RPLIDAR S2: 30 m)",
+        )
+        .unit("m"),
+    )?;
     let pose = [
-        add(&mut l, par("scan.pose.x", real(0.0), "LiDAR forward offset on the robot").unit("m"))?,
-        add(&mut l, par("scan.pose.y", real(0.0), "LiDAR leftward offset on the robot").unit("m"))?,
-        add(&mut l, par("scan.pose.yaw", real(0.0), "LiDAR yaw on the robot (CCW)").unit("rad"))?,
+        add(
+            &mut l,
+            par(
+                "scan.pose.x",
+                real(0.0),
+                "LiDAR forward offset on the robot",
+            )
+            .unit("m"),
+        )?,
+        add(
+            &mut l,
+            par(
+                "scan.pose.y",
+                real(0.0),
+                "LiDAR leftward offset on the robot",
+            )
+            .unit("m"),
+        )?,
+        add(
+            &mut l,
+            par("scan.pose.yaw", real(0.0), "LiDAR yaw on the robot (CCW)").unit("rad"),
+        )?,
     ];
 
-    let scan_valid = add(&mut l, PortSpec::input("scan.valid", boolean(false), "A new scan is given this step"))?;
+    let scan_valid = add(
+        &mut l,
+        PortSpec::input(
+            "scan.valid",
+            boolean(false),
+            "A new scan is given this step",
+        ),
+    )?;
     let n = layout.beams;
     let ranges = if fmi3 {
-        add(&mut l, PortSpec::input("scan.range", Start::Real(vec![0.0; n]), "Ranges, beam i at angle_min + i*angle_increment (0: no return)").unit("m").array(n))?
+        add(
+            &mut l,
+            PortSpec::input(
+                "scan.range",
+                Start::Real(vec![0.0; n]),
+                "Ranges, beam i at angle_min + i*angle_increment (0: no return)",
+            )
+            .unit("m")
+            .array(n),
+        )?
     } else {
-        let first = add(&mut l, PortSpec::input("scan.range[0]", real(0.0), "Range of beam 0 (0: no return)").unit("m"))?;
+        let first = add(
+            &mut l,
+            PortSpec::input("scan.range[0]", real(0.0), "Range of beam 0 (0: no return)").unit("m"),
+        )?;
         for i in 1..n {
-            add(&mut l, PortSpec::input(format!("scan.range[{i}]"), real(0.0), format!("Range of beam {i}")).unit("m"))?;
+            add(
+                &mut l,
+                PortSpec::input(
+                    format!("scan.range[{i}]"),
+                    real(0.0),
+                    format!("Range of beam {i}"),
+                )
+                .unit("m"),
+            )?;
         }
         Slot { len: n, ..first }
     };
     let inc = std::f64::consts::TAU / n as f64;
-    let angle_min = add(&mut l, PortSpec::input("scan.angle_min", real(-std::f64::consts::PI), "Angle of beam 0 (CCW, LiDAR frame)").unit("rad"))?;
-    let angle_inc = add(&mut l, PortSpec::input("scan.angle_increment", real(inc), "Angle between beams").unit("rad"))?;
-    let odo_valid = add(&mut l, PortSpec::input("odometry.valid", boolean(false), "Odometry is given this step"))?;
-    let odo_v = add(&mut l, PortSpec::input("odometry.v", real(0.0), "Measured forward speed").unit("m/s"))?;
-    let odo_w = add(&mut l, PortSpec::input("odometry.yaw_rate", real(0.0), "Measured yaw rate (CCW)").unit("rad/s"))?;
+    let angle_min = add(
+        &mut l,
+        PortSpec::input(
+            "scan.angle_min",
+            real(-std::f64::consts::PI),
+            "Angle of beam 0 (CCW, LiDAR frame)",
+        )
+        .unit("rad"),
+    )?;
+    let angle_inc = add(
+        &mut l,
+        PortSpec::input("scan.angle_increment", real(inc), "Angle between beams").unit("rad"),
+    )?;
+    let odo_valid = add(
+        &mut l,
+        PortSpec::input(
+            "odometry.valid",
+            boolean(false),
+            "Odometry is given this step",
+        ),
+    )?;
+    let odo_v = add(
+        &mut l,
+        PortSpec::input("odometry.v", real(0.0), "Measured forward speed").unit("m/s"),
+    )?;
+    let odo_w = add(
+        &mut l,
+        PortSpec::input("odometry.yaw_rate", real(0.0), "Measured yaw rate (CCW)").unit("rad/s"),
+    )?;
     let (cam_lo, cam_hi, cam_size, cam_frame) = if fmi3 {
-        let f = add(&mut l, PortSpec::input("camera.frame", Start::Binary(Vec::new()), "Frame pixels, row-major (empty: no frame this step)").mime("application/octet-stream"))?;
+        let f = add(
+            &mut l,
+            PortSpec::input(
+                "camera.frame",
+                Start::Binary(Vec::new()),
+                "Frame pixels, row-major (empty: no frame this step)",
+            )
+            .mime("application/octet-stream"),
+        )?;
         (None, None, None, Some(f))
     } else {
         (
-            Some(add(&mut l, PortSpec::input("camera.base.lo", int(0), "OSMP: low 32 bits of the frame's address"))?),
-            Some(add(&mut l, PortSpec::input("camera.base.hi", int(0), "OSMP: high 32 bits of the frame's address"))?),
-            Some(add(&mut l, PortSpec::input("camera.size", int(0), "OSMP: frame size in bytes (0: no frame this step)"))?),
+            Some(add(
+                &mut l,
+                PortSpec::input(
+                    "camera.base.lo",
+                    int(0),
+                    "OSMP: low 32 bits of the frame's address",
+                ),
+            )?),
+            Some(add(
+                &mut l,
+                PortSpec::input(
+                    "camera.base.hi",
+                    int(0),
+                    "OSMP: high 32 bits of the frame's address",
+                ),
+            )?),
+            Some(add(
+                &mut l,
+                PortSpec::input(
+                    "camera.size",
+                    int(0),
+                    "OSMP: frame size in bytes (0: no frame this step)",
+                ),
+            )?),
             None,
         )
     };
     let cam_dims = [
-        add(&mut l, PortSpec::input("camera.width", int(0), "Frame width (px)"))?,
-        add(&mut l, PortSpec::input("camera.height", int(0), "Frame height (px)"))?,
-        add(&mut l, PortSpec::input("camera.stride", int(0), "Bytes per row"))?,
-        add(&mut l, PortSpec::input("camera.format", int(1), "0 gray8, 1 rgb8, 2 bgr8, 3 rgba8, 4 bgra8"))?,
+        add(
+            &mut l,
+            PortSpec::input("camera.width", int(0), "Frame width (px)"),
+        )?,
+        add(
+            &mut l,
+            PortSpec::input("camera.height", int(0), "Frame height (px)"),
+        )?,
+        add(
+            &mut l,
+            PortSpec::input("camera.stride", int(0), "Bytes per row"),
+        )?,
+        add(
+            &mut l,
+            PortSpec::input(
+                "camera.format",
+                int(1),
+                "0 gray8, 1 rgb8, 2 bgr8, 3 rgba8, 4 bgra8",
+            ),
+        )?,
     ];
 
-    let v = add(&mut l, PortSpec::output("v", real(0.0), "Forward speed command").unit("m/s"))?;
-    let omega = add(&mut l, PortSpec::output("omega", real(0.0), "Yaw-rate command (CCW)").unit("rad/s"))?;
+    let v = add(
+        &mut l,
+        PortSpec::output("v", real(0.0), "Forward speed command").unit("m/s"),
+    )?;
+    let omega = add(
+        &mut l,
+        PortSpec::output("omega", real(0.0), "Yaw-rate command (CCW)").unit("rad/s"),
+    )?;
     let wheels = [
-        add(&mut l, PortSpec::output("wheel.left", real(0.0), "Left wheel speed").unit("rad/s"))?,
-        add(&mut l, PortSpec::output("wheel.right", real(0.0), "Right wheel speed").unit("rad/s"))?,
-        add(&mut l, PortSpec::output("wheel.left_rpm", real(0.0), "Left wheel speed").unit("r/min"))?,
-        add(&mut l, PortSpec::output("wheel.right_rpm", real(0.0), "Right wheel speed").unit("r/min"))?,
+        add(
+            &mut l,
+            PortSpec::output("wheel.left", real(0.0), "Left wheel speed").unit("rad/s"),
+        )?,
+        add(
+            &mut l,
+            PortSpec::output("wheel.right", real(0.0), "Right wheel speed").unit("rad/s"),
+        )?,
+        add(
+            &mut l,
+            PortSpec::output("wheel.left_rpm", real(0.0), "Left wheel speed").unit("r/min"),
+        )?,
+        add(
+            &mut l,
+            PortSpec::output("wheel.right_rpm", real(0.0), "Right wheel speed").unit("r/min"),
+        )?,
     ];
-    let mode = add(&mut l, PortSpec::output("mode", int(2), "0 track, 1 avoid, 2 stop, 3 fault"))?;
-    let reason = add(&mut l, PortSpec::output("reason", int(7), "Why the mode was chosen (agrinav.h AGRINAV_REASON_*)"))?;
-    let faults = add(&mut l, PortSpec::output("faults", int(0), "Input fault bits (agrinav.h AGRINAV_FAULT_*)"))?;
-    let safety = add(&mut l, PortSpec::output("safety", int(0), "Safety rules that acted (agrinav.h AGRINAV_SAFETY_*)"))?;
-    let dir_valid = add(&mut l, PortSpec::output("lidar.direction_valid", boolean(false), "The LiDAR planner chose a direction"))?;
-    let dir = add(&mut l, PortSpec::output("lidar.direction", real(0.0), "Direction chosen by the LiDAR planner (robot frame)").unit("rad"))?;
-    let obs_count = add(&mut l, PortSpec::output("obstacles.count", int(0), "Obstacles found in the newest scan"))?;
+    let mode = add(
+        &mut l,
+        PortSpec::output("mode", int(2), "0 track, 1 avoid, 2 stop, 3 fault"),
+    )?;
+    let reason = add(
+        &mut l,
+        PortSpec::output(
+            "reason",
+            int(7),
+            "Why the mode was chosen (agrinav.h AGRINAV_REASON_*)",
+        ),
+    )?;
+    let faults = add(
+        &mut l,
+        PortSpec::output(
+            "faults",
+            int(0),
+            "Input fault bits (agrinav.h AGRINAV_FAULT_*)",
+        ),
+    )?;
+    let safety = add(
+        &mut l,
+        PortSpec::output(
+            "safety",
+            int(0),
+            "Safety rules that acted (agrinav.h AGRINAV_SAFETY_*)",
+        ),
+    )?;
+    let dir_valid = add(
+        &mut l,
+        PortSpec::output(
+            "lidar.direction_valid",
+            boolean(false),
+            "The LiDAR planner chose a direction",
+        ),
+    )?;
+    let dir = add(
+        &mut l,
+        PortSpec::output(
+            "lidar.direction",
+            real(0.0),
+            "Direction chosen by the LiDAR planner (robot frame)",
+        )
+        .unit("rad"),
+    )?;
+    let obs_count = add(
+        &mut l,
+        PortSpec::output(
+            "obstacles.count",
+            int(0),
+            "Obstacles found in the newest scan",
+        ),
+    )?;
     let k = layout.obstacles;
     let obs = if fmi3 {
         [
-            add(&mut l, PortSpec::output("obstacle.x", Start::Real(vec![0.0; k]), "Obstacle centres, forward (robot frame)").unit("m").array(k))?,
-            add(&mut l, PortSpec::output("obstacle.y", Start::Real(vec![0.0; k]), "Obstacle centres, leftward").unit("m").array(k))?,
-            add(&mut l, PortSpec::output("obstacle.radius", Start::Real(vec![0.0; k]), "Danger-circle radii").unit("m").array(k))?,
+            add(
+                &mut l,
+                PortSpec::output(
+                    "obstacle.x",
+                    Start::Real(vec![0.0; k]),
+                    "Obstacle centres, forward (robot frame)",
+                )
+                .unit("m")
+                .array(k),
+            )?,
+            add(
+                &mut l,
+                PortSpec::output(
+                    "obstacle.y",
+                    Start::Real(vec![0.0; k]),
+                    "Obstacle centres, leftward",
+                )
+                .unit("m")
+                .array(k),
+            )?,
+            add(
+                &mut l,
+                PortSpec::output(
+                    "obstacle.radius",
+                    Start::Real(vec![0.0; k]),
+                    "Danger-circle radii",
+                )
+                .unit("m")
+                .array(k),
+            )?,
         ]
     } else {
         let mut firsts = [None; 3];
         for field in 0..3 {
             for i in 0..k {
-                let (name, what) = [("x", "forward"), ("y", "leftward"), ("radius", "danger radius")][field];
-                let s = add(&mut l, PortSpec::output(format!("obstacle[{i}].{name}"), real(0.0), format!("Obstacle {i}: {what}")).unit("m"))?;
+                let (name, what) = [
+                    ("x", "forward"),
+                    ("y", "leftward"),
+                    ("radius", "danger radius"),
+                ][field];
+                let s = add(
+                    &mut l,
+                    PortSpec::output(
+                        format!("obstacle[{i}].{name}"),
+                        real(0.0),
+                        format!("Obstacle {i}: {what}"),
+                    )
+                    .unit("m"),
+                )?;
                 if i == 0 {
                     firsts[field] = Some(s);
                 }
             }
         }
-        let dummy = Slot { ty: PortType::Real, offset: 0, len: 0, ..v };
+        let dummy = Slot {
+            ty: PortType::Real,
+            offset: 0,
+            len: 0,
+            ..v
+        };
         firsts.map(|f| f.map(|s| Slot { len: k, ..s }).unwrap_or(dummy))
     };
-    let vis_valid = add(&mut l, PortSpec::output("vision.valid", boolean(false), "A fresh frame stands behind the vision outputs"))?;
-    let vis_found = add(&mut l, PortSpec::output("vision.track_found", boolean(false), "The guide track was segmented"))?;
-    let vis_offset = add(&mut l, PortSpec::output("vision.lateral_offset", real(0.0), "Lateral offset from the track centre line (+ left)").unit("m"))?;
-    let vis_angle = add(&mut l, PortSpec::output("vision.track_angle", real(0.0), "Track direction in the robot frame").unit("rad"))?;
+    let vis_valid = add(
+        &mut l,
+        PortSpec::output(
+            "vision.valid",
+            boolean(false),
+            "A fresh frame stands behind the vision outputs",
+        ),
+    )?;
+    let vis_found = add(
+        &mut l,
+        PortSpec::output(
+            "vision.track_found",
+            boolean(false),
+            "The guide track was segmented",
+        ),
+    )?;
+    let vis_offset = add(
+        &mut l,
+        PortSpec::output(
+            "vision.lateral_offset",
+            real(0.0),
+            "Lateral offset from the track centre line (+ left)",
+        )
+        .unit("m"),
+    )?;
+    let vis_angle = add(
+        &mut l,
+        PortSpec::output(
+            "vision.track_angle",
+            real(0.0),
+            "Track direction in the robot frame",
+        )
+        .unit("rad"),
+    )?;
     let vis_pc = [
-        add(&mut l, PortSpec::output("vision.pc_left", int(0), "PCLeft, Eq. (26)"))?,
-        add(&mut l, PortSpec::output("vision.pc_right", int(0), "PCRight, Eq. (26)"))?,
+        add(
+            &mut l,
+            PortSpec::output("vision.pc_left", int(0), "PCLeft, Eq. (26)"),
+        )?,
+        add(
+            &mut l,
+            PortSpec::output("vision.pc_right", int(0), "PCRight, Eq. (26)"),
+        )?,
     ];
     let p = Ports {
-        config_toml, range_min, range_max, pose, scan_valid, ranges, angle_min, angle_inc,
-        odo_valid, odo_v, odo_w, cam_lo, cam_hi, cam_size, cam_frame, cam_dims, v, omega, wheels,
-        mode, reason, faults, safety, dir_valid, dir, obs_count, obs, vis_valid, vis_found,
-        vis_offset, vis_angle, vis_pc,
+        config_toml,
+        range_min,
+        range_max,
+        pose,
+        scan_valid,
+        ranges,
+        angle_min,
+        angle_inc,
+        odo_valid,
+        odo_v,
+        odo_w,
+        cam_lo,
+        cam_hi,
+        cam_size,
+        cam_frame,
+        cam_dims,
+        v,
+        omega,
+        wheels,
+        mode,
+        reason,
+        faults,
+        safety,
+        dir_valid,
+        dir,
+        obs_count,
+        obs,
+        vis_valid,
+        vis_found,
+        vis_offset,
+        vis_angle,
+        vis_pc,
     };
     Ok((l, p, leaves))
 }
@@ -281,7 +605,8 @@ impl ControllerModel {
         let base = if text.trim().is_empty() {
             Config::default()
         } else {
-            Config::from_toml_str(text).map_err(|e| ModelError::Parameter(format!("config.toml: {e}")))?
+            Config::from_toml_str(text)
+                .map_err(|e| ModelError::Parameter(format!("config.toml: {e}")))?
         };
         let mut overrides = Vec::new();
         for leaf in &self.leaves {
@@ -293,7 +618,10 @@ impl ControllerModel {
                         continue;
                     }
                     if !now.is_finite() {
-                        return Err(ModelError::Parameter(format!("config.{} must be finite, got {now}", leaf.key)));
+                        return Err(ModelError::Parameter(format!(
+                            "config.{} must be finite, got {now}",
+                            leaf.key
+                        )));
                     }
                     format!("{now:?}")
                 }
@@ -333,7 +661,12 @@ impl ControllerModel {
         let p = &self.p;
         v.real[p.v.offset] = o.v_mps;
         v.real[p.omega.offset] = o.omega_radps;
-        for (s, x) in p.wheels.iter().zip([o.wheel_left_radps, o.wheel_right_radps, o.wheel_left_rpm, o.wheel_right_rpm]) {
+        for (s, x) in p.wheels.iter().zip([
+            o.wheel_left_radps,
+            o.wheel_right_radps,
+            o.wheel_left_rpm,
+            o.wheel_right_rpm,
+        ]) {
             v.real[s.offset] = x;
         }
         v.integer[p.mode.offset] = o.mode as i32;
@@ -389,7 +722,11 @@ impl ControllerModel {
         let data: &[u8] = match (p.cam_frame, p.cam_lo, p.cam_hi, p.cam_size) {
             (Some(f), ..) => &v.binary[f.offset],
             (None, Some(lo), Some(hi), Some(size)) => {
-                let (lo, hi, size) = (v.integer[lo.offset], v.integer[hi.offset], v.integer[size.offset]);
+                let (lo, hi, size) = (
+                    v.integer[lo.offset],
+                    v.integer[hi.offset],
+                    v.integer[size.offset],
+                );
                 // SAFETY: the ASAM OSMP convention this port set declares: the master passes the
                 // address of `size` bytes that stay valid until this doStep returns.
                 unsafe { osmp_bytes(lo, hi, size) }.map_err(ModelError::Input)?
@@ -400,11 +737,13 @@ impl ControllerModel {
             None
         } else {
             let dim = |x: i32, name: &str| {
-                u32::try_from(x).map_err(|_| ModelError::Input(format!("camera.{name} is negative ({x})")))
+                u32::try_from(x)
+                    .map_err(|_| ModelError::Input(format!("camera.{name} is negative ({x})")))
             };
-            let format_code = u32::try_from(format).ok().and_then(pixel_format_from_code).ok_or_else(|| {
-                ModelError::Input(format!("camera.format {format} is not 0..=4"))
-            })?;
+            let format_code = u32::try_from(format)
+                .ok()
+                .and_then(pixel_format_from_code)
+                .ok_or_else(|| ModelError::Input(format!("camera.format {format} is not 0..=4")))?;
             Some(FrameView {
                 stamp_us: time_us,
                 width: dim(w, "width")?,
@@ -418,7 +757,12 @@ impl ControllerModel {
             v_mps: v.real[p.odo_v.offset],
             yaw_rate_radps: v.real[p.odo_w.offset],
         });
-        let inputs = Inputs { time_us, scan, frame, odometry };
+        let inputs = Inputs {
+            time_us,
+            scan,
+            frame,
+            odometry,
+        };
         self.controller.step_into(&inputs, &mut self.out);
         self.write_outputs(v);
         Ok(())
@@ -445,9 +789,15 @@ impl Model for ControllerModel {
         Ok(build(version, layout)?.0)
     }
 
-    fn new(version: FmiVersion, layout: &Layout, ports: &PortList, _values: &Values) -> Result<Self, ModelError> {
+    fn new(
+        version: FmiVersion,
+        layout: &Layout,
+        ports: &PortList,
+        _values: &Values,
+    ) -> Result<Self, ModelError> {
         let (_, p, leaves) = build(version, layout)?;
-        let controller = Controller::new(Config::default()).map_err(|e| ModelError::Parameter(e.to_string()))?;
+        let controller =
+            Controller::new(Config::default()).map_err(|e| ModelError::Parameter(e.to_string()))?;
         Ok(ControllerModel {
             version,
             layout: *layout,
@@ -532,7 +882,11 @@ pub enum BuildError {
 }
 
 /// The whole `.fmu` archive around `library` (the `libagrinav.so` cdylib bytes).
-pub fn fmu_archive(version: FmiVersion, layout: &Layout, library: &[u8]) -> Result<Vec<u8>, BuildError> {
+pub fn fmu_archive(
+    version: FmiVersion,
+    layout: &Layout,
+    library: &[u8],
+) -> Result<Vec<u8>, BuildError> {
     let xml = model_description_xml(version, layout)?;
     Ok(super::package::fmu_bytes(&super::package::FmuContents {
         version,

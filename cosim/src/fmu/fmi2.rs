@@ -5,7 +5,7 @@
 //! refusal as `fmi2Error` plus a message through the logger callback.
 
 use super::ffi::{log_text, slice, slice_mut, string};
-use super::instance::{Instance, Phase, Severity, ShellError};
+use super::instance::{Instance, LogFn, Phase, Severity, ShellError};
 use super::model::Model;
 use super::ports::{FmiVersion, PortType};
 use std::ffi::{CString, c_char, c_int, c_uint, c_void};
@@ -104,7 +104,9 @@ unsafe fn with<M: Model>(
     }
     match catch_unwind(AssertUnwindSafe(|| f(&mut *comp))) {
         Ok(Ok(status)) => {
-            comp.inst.log(Severity::Info, &format!("fmi2{func}: ok"));
+            if comp.inst.logging_on {
+                comp.inst.log(Severity::Info, &format!("fmi2{func}: ok"));
+            }
             status
         }
         Ok(Err(e)) => {
@@ -157,7 +159,7 @@ pub unsafe fn instantiate<M: Model>(
         let name_s = unsafe { string("Instantiate", "instanceName", name) }
             .unwrap_or_else(|_| "agrinav".to_string());
         let name_c = CString::new(name_s.clone()).unwrap_or_default();
-        let logger: Option<Box<dyn Fn(Severity, &str, &str)>> = cb
+        let logger: Option<LogFn> = cb
             .and_then(|cb| cb.logger.map(|l| (l, cb.component_environment)))
             .map(|(l, env)| {
                 Box::new(move |sev: Severity, cat: &str, msg: &str| {
@@ -174,7 +176,7 @@ pub unsafe fn instantiate<M: Model>(
                             msg.as_ptr(),
                         )
                     }
-                }) as Box<dyn Fn(Severity, &str, &str)>
+                }) as LogFn
             });
         let fail = |msg: String| {
             if let Some(l) = &logger {

@@ -81,7 +81,9 @@ pub unsafe fn with<M: Model>(
     }
     match catch_unwind(AssertUnwindSafe(|| f(&mut *comp))) {
         Ok(Ok(status)) => {
-            comp.inst.log(Severity::Info, &format!("fmi3{func}: ok"));
+            if comp.inst.logging_on {
+                comp.inst.log(Severity::Info, &format!("fmi3{func}: ok"));
+            }
             status
         }
         Ok(Err(e)) => {
@@ -176,7 +178,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
                 let m = log_text(msg);
                 // SAFETY: the master's callback with valid NUL-terminated strings.
                 unsafe { l(env, status_code(sev), c.as_ptr(), m.as_ptr()) }
-            }) as Box<dyn Fn(Severity, &str, &str)>
+            }) as super::instance::LogFn
         });
         match Instance::<M>::new(&name_s, FmiVersion::Fmi3, &token_s, logging_on, logger) {
             Ok(inst) => Box::into_raw(Box::new(Component {

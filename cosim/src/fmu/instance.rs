@@ -169,7 +169,8 @@ pub const LOG_CATEGORIES: [(&str, &str); 3] = [
     ("logCalls", "Every FMI call (debug)"),
 ];
 
-type LogFn = Box<dyn Fn(Severity, &str, &str)>;
+/// A logger: (severity, category, message).
+pub type LogFn = Box<dyn Fn(Severity, &str, &str)>;
 
 /// One instance of model `M`.
 pub struct Instance<M: Model> {
@@ -353,23 +354,6 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    fn slot(&self, func: &'static str, vr: u32, asked: PortType) -> Result<Slot, ShellError> {
-        let slot = *self
-            .ports
-            .slot(vr)
-            .ok_or(ShellError::UnknownVr { func, vr })?;
-        if slot.ty != asked {
-            return Err(ShellError::WrongType {
-                func,
-                vr,
-                name: self.ports.ports()[vr as usize].name.clone(),
-                actual: slot.ty,
-                asked,
-            });
-        }
-        Ok(slot)
-    }
-
     /// Phases in which values may be read.
     pub fn check_get(&self, func: &'static str) -> Result<(), ShellError> {
         self.require(
@@ -383,38 +367,66 @@ impl<M: Model> Instance<M> {
         )
     }
 
-    /// Resolves value references for a read of type `ty`; with `total` set, the caller's buffer
-    /// length must equal the element count (FMI 3 `nValues`); FMI 2 passes one per VR.
-    pub fn resolve_get(
+    /// Checks value references for an access of type `ty` without allocating: each exists, has
+    /// that type (and is a scalar under FMI 2), may be set now when `for_set`, and together they
+    /// need exactly `n_values` elements. Returns whether a tunable parameter is being set in
+    /// step mode. Nothing is written, so a refused call changes nothing.
+    fn validate(
         &self,
         func: &'static str,
         vrs: &[u32],
         ty: PortType,
         n_values: usize,
-    ) -> Result<Vec<Slot>, ShellError> {
-        self.check_get(func)?;
-        self.resolve(func, vrs, ty, n_values)
-    }
-
-    fn resolve(
-        &self,
-        func: &'static str,
-        vrs: &[u32],
-        ty: PortType,
-        n_values: usize,
-    ) -> Result<Vec<Slot>, ShellError> {
-        let mut slots = Vec::with_capacity(vrs.len());
+        for_set: bool,
+    ) -> Result<bool, ShellError> {
+        let slots = self.ports.slots();
         let mut total = 0usize;
-        for vr in vrs {
-            let s = self.slot(func, *vr, ty)?;
+        let mut dirty = false;
+        for &vr in vrs {
+            let Some(s) = slots.get(vr as usize) else {
+                return Err(ShellError::UnknownVr { func, vr });
+            };
+            if s.ty != ty {
+                return Err(ShellError::WrongType {
+                    func,
+                    vr,
+                    name: self.ports.ports()[vr as usize].name.clone(),
+                    actual: s.ty,
+                    asked: ty,
+                });
+            }
             if self.version == FmiVersion::Fmi2 && s.len != 1 {
                 return Err(ShellError::Size {
                     func,
                     what: format!("value reference {vr} is an array; FMI 2 has none"),
                 });
             }
+            if for_set {
+                let ok = matches!(
+                    (s.causality, s.variability, self.phase),
+                    (
+                        Causality::Input,
+                        _,
+                        Phase::Instantiated | Phase::Initialization | Phase::Step
+                    ) | (
+                        Causality::Parameter,
+                        Variability::Fixed | Variability::Tunable,
+                        Phase::Instantiated | Phase::Initialization | Phase::Configuration
+                    ) | (Causality::Parameter, Variability::Tunable, Phase::Step)
+                );
+                if !ok {
+                    let p = &self.ports.ports()[vr as usize];
+                    return Err(ShellError::NotSettable {
+                        func,
+                        name: p.name.clone(),
+                        causality: super::ports::causality_str(p.causality),
+                        variability: super::ports::variability_str(p.variability),
+                        phase: self.phase,
+                    });
+                }
+                dirty |= s.causality == Causality::Parameter && self.phase == Phase::Step;
+            }
             total += s.len;
-            slots.push(s);
         }
         if total != n_values {
             return Err(ShellError::Size {
@@ -425,7 +437,24 @@ impl<M: Model> Instance<M> {
                 ),
             });
         }
-        Ok(slots)
+        Ok(dirty)
+    }
+
+    /// Resolves value references for a read (strings and binaries; numbers use
+    /// [`Instance::get_real`] and friends, which do not allocate).
+    pub fn resolve_get(
+        &self,
+        func: &'static str,
+        vrs: &[u32],
+        ty: PortType,
+        n_values: usize,
+    ) -> Result<Vec<Slot>, ShellError> {
+        self.check_get(func)?;
+        self.validate(func, vrs, ty, n_values, false)?;
+        Ok(vrs
+            .iter()
+            .map(|vr| self.ports.slots()[*vr as usize])
+            .collect())
     }
 
     /// Resolves value references for a write and checks each may be set in this phase.
@@ -436,37 +465,64 @@ impl<M: Model> Instance<M> {
         ty: PortType,
         n_values: usize,
     ) -> Result<Vec<Slot>, ShellError> {
-        let slots = self.resolve(func, vrs, ty, n_values)?;
-        for (vr, s) in vrs.iter().zip(&slots) {
-            let ok = match (s.causality, s.variability, self.phase) {
-                (
-                    Causality::Input,
-                    _,
-                    Phase::Instantiated | Phase::Initialization | Phase::Step,
-                ) => true,
-                (
-                    Causality::Parameter,
-                    Variability::Fixed | Variability::Tunable,
-                    Phase::Instantiated | Phase::Initialization | Phase::Configuration,
-                ) => true,
-                (Causality::Parameter, Variability::Tunable, Phase::Step) => true,
-                _ => false,
-            };
-            if !ok {
-                let p = &self.ports.ports()[*vr as usize];
-                return Err(ShellError::NotSettable {
-                    func,
-                    name: p.name.clone(),
-                    causality: super::ports::causality_str(p.causality),
-                    variability: super::ports::variability_str(p.variability),
-                    phase: self.phase,
-                });
+        self.tunable_dirty |= self.validate(func, vrs, ty, n_values, true)?;
+        Ok(vrs
+            .iter()
+            .map(|vr| self.ports.slots()[*vr as usize])
+            .collect())
+    }
+
+    fn gather<T: Copy>(slots: &[Slot], store: &[T], vrs: &[u32], out: &mut [T]) {
+        let mut k = 0;
+        for vr in vrs {
+            let s = &slots[*vr as usize];
+            if s.len == 1 {
+                out[k] = store[s.offset];
+            } else {
+                out[k..k + s.len].copy_from_slice(&store[s.offset..s.offset + s.len]);
             }
-            if s.causality == Causality::Parameter && self.phase == Phase::Step {
-                self.tunable_dirty = true;
-            }
+            k += s.len;
         }
-        Ok(slots)
+    }
+
+    fn scatter<T: Copy>(slots: &[Slot], store: &mut [T], vrs: &[u32], vals: &[T]) {
+        let mut k = 0;
+        for vr in vrs {
+            let s = &slots[*vr as usize];
+            if s.len == 1 {
+                store[s.offset] = vals[k];
+            } else {
+                store[s.offset..s.offset + s.len].copy_from_slice(&vals[k..k + s.len]);
+            }
+            k += s.len;
+        }
+    }
+
+    fn get_typed<T: Copy>(
+        &self,
+        func: &'static str,
+        vrs: &[u32],
+        ty: PortType,
+        out: &mut [T],
+        store: impl Fn(&Values) -> &[T],
+    ) -> Result<(), ShellError> {
+        self.check_get(func)?;
+        self.validate(func, vrs, ty, out.len(), false)?;
+        Self::gather(self.ports.slots(), store(&self.values), vrs, out);
+        Ok(())
+    }
+
+    fn set_typed<T: Copy>(
+        &mut self,
+        func: &'static str,
+        vrs: &[u32],
+        ty: PortType,
+        vals: &[T],
+        store: impl Fn(&mut Values) -> &mut [T],
+    ) -> Result<(), ShellError> {
+        self.tunable_dirty |= self.validate(func, vrs, ty, vals.len(), true)?;
+        Self::scatter(self.ports.slots(), store(&mut self.values), vrs, vals);
+        Ok(())
     }
 
     /// Reads Real values into `out` (`out.len()` = element count).
@@ -476,13 +532,7 @@ impl<M: Model> Instance<M> {
         vrs: &[u32],
         out: &mut [f64],
     ) -> Result<(), ShellError> {
-        let slots = self.resolve_get(func, vrs, PortType::Real, out.len())?;
-        let mut k = 0;
-        for s in slots {
-            out[k..k + s.len].copy_from_slice(&self.values.real[s.offset..s.offset + s.len]);
-            k += s.len;
-        }
-        Ok(())
+        self.get_typed(func, vrs, PortType::Real, out, |v| &v.real)
     }
 
     /// Writes Real values.
@@ -492,13 +542,7 @@ impl<M: Model> Instance<M> {
         vrs: &[u32],
         vals: &[f64],
     ) -> Result<(), ShellError> {
-        let slots = self.resolve_set(func, vrs, PortType::Real, vals.len())?;
-        let mut k = 0;
-        for s in slots {
-            self.values.real[s.offset..s.offset + s.len].copy_from_slice(&vals[k..k + s.len]);
-            k += s.len;
-        }
-        Ok(())
+        self.set_typed(func, vrs, PortType::Real, vals, |v| &mut v.real)
     }
 
     /// Reads Integer values.
@@ -508,13 +552,7 @@ impl<M: Model> Instance<M> {
         vrs: &[u32],
         out: &mut [i32],
     ) -> Result<(), ShellError> {
-        let slots = self.resolve_get(func, vrs, PortType::Integer, out.len())?;
-        let mut k = 0;
-        for s in slots {
-            out[k..k + s.len].copy_from_slice(&self.values.integer[s.offset..s.offset + s.len]);
-            k += s.len;
-        }
-        Ok(())
+        self.get_typed(func, vrs, PortType::Integer, out, |v| &v.integer)
     }
 
     /// Writes Integer values.
@@ -524,13 +562,7 @@ impl<M: Model> Instance<M> {
         vrs: &[u32],
         vals: &[i32],
     ) -> Result<(), ShellError> {
-        let slots = self.resolve_set(func, vrs, PortType::Integer, vals.len())?;
-        let mut k = 0;
-        for s in slots {
-            self.values.integer[s.offset..s.offset + s.len].copy_from_slice(&vals[k..k + s.len]);
-            k += s.len;
-        }
-        Ok(())
+        self.set_typed(func, vrs, PortType::Integer, vals, |v| &mut v.integer)
     }
 
     /// Reads Boolean values.
@@ -540,13 +572,7 @@ impl<M: Model> Instance<M> {
         vrs: &[u32],
         out: &mut [bool],
     ) -> Result<(), ShellError> {
-        let slots = self.resolve_get(func, vrs, PortType::Boolean, out.len())?;
-        let mut k = 0;
-        for s in slots {
-            out[k..k + s.len].copy_from_slice(&self.values.boolean[s.offset..s.offset + s.len]);
-            k += s.len;
-        }
-        Ok(())
+        self.get_typed(func, vrs, PortType::Boolean, out, |v| &v.boolean)
     }
 
     /// Writes Boolean values.
@@ -556,13 +582,7 @@ impl<M: Model> Instance<M> {
         vrs: &[u32],
         vals: &[bool],
     ) -> Result<(), ShellError> {
-        let slots = self.resolve_set(func, vrs, PortType::Boolean, vals.len())?;
-        let mut k = 0;
-        for s in slots {
-            self.values.boolean[s.offset..s.offset + s.len].copy_from_slice(&vals[k..k + s.len]);
-            k += s.len;
-        }
-        Ok(())
+        self.set_typed(func, vrs, PortType::Boolean, vals, |v| &mut v.boolean)
     }
 
     /// Writes String values (already decoded from C).

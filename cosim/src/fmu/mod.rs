@@ -8,10 +8,10 @@
 //!   `#[no_mangle]` symbols into a cdylib (`cosim/fmu-controller`).
 //! - [`package`]: writes the `.fmu` zip.
 
+pub mod controller;
 pub mod ffi;
 pub mod fmi2;
 pub mod fmi3;
-pub mod controller;
 pub mod instance;
 pub mod model;
 pub mod model_description;

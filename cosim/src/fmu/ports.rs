@@ -502,6 +502,11 @@ impl PortList {
         self.slots.get(vr as usize)
     }
 
+    /// All slots, indexed by value reference.
+    pub fn slots(&self) -> &[Slot] {
+        &self.slots
+    }
+
     /// The port named `name`.
     pub fn by_name(&self, name: &str) -> Option<&Port> {
         self.ports.iter().find(|p| p.name == name)

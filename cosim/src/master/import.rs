@@ -59,7 +59,12 @@ unsafe extern "C" fn logger2(
     push_log(env, status, msg);
 }
 
-unsafe extern "C" fn logger3(env: *mut c_void, status: c_int, _category: *const c_char, msg: *const c_char) {
+unsafe extern "C" fn logger3(
+    env: *mut c_void,
+    status: c_int,
+    _category: *const c_char,
+    msg: *const c_char,
+) {
     push_log(env, status, msg);
 }
 
@@ -141,24 +146,60 @@ enum Api {
         get_bool: unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut c_int) -> c_int,
         set_bool: unsafe extern "C" fn(*mut c_void, *const u32, usize, *const c_int) -> c_int,
         get_str: unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut *const c_char) -> c_int,
-        set_str: unsafe extern "C" fn(*mut c_void, *const u32, usize, *const *const c_char) -> c_int,
+        set_str:
+            unsafe extern "C" fn(*mut c_void, *const u32, usize, *const *const c_char) -> c_int,
     },
     V3 {
         free: unsafe extern "C" fn(*mut c_void),
         enter_init: unsafe extern "C" fn(*mut c_void, bool, f64, f64, bool, f64) -> c_int,
         exit_init: unsafe extern "C" fn(*mut c_void) -> c_int,
         terminate: unsafe extern "C" fn(*mut c_void) -> c_int,
-        do_step: unsafe extern "C" fn(*mut c_void, f64, f64, bool, *mut bool, *mut bool, *mut bool, *mut f64) -> c_int,
+        do_step: unsafe extern "C" fn(
+            *mut c_void,
+            f64,
+            f64,
+            bool,
+            *mut bool,
+            *mut bool,
+            *mut bool,
+            *mut f64,
+        ) -> c_int,
         get_f64: unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut f64, usize) -> c_int,
         set_f64: unsafe extern "C" fn(*mut c_void, *const u32, usize, *const f64, usize) -> c_int,
         get_i32: unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut i32, usize) -> c_int,
         set_i32: unsafe extern "C" fn(*mut c_void, *const u32, usize, *const i32, usize) -> c_int,
         get_bool: unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut u8, usize) -> c_int,
         set_bool: unsafe extern "C" fn(*mut c_void, *const u32, usize, *const u8, usize) -> c_int,
-        get_str: unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut *const c_char, usize) -> c_int,
-        set_str: unsafe extern "C" fn(*mut c_void, *const u32, usize, *const *const c_char, usize) -> c_int,
-        get_bin: unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut usize, *mut *const u8, usize) -> c_int,
-        set_bin: unsafe extern "C" fn(*mut c_void, *const u32, usize, *const usize, *const *const u8, usize) -> c_int,
+        get_str: unsafe extern "C" fn(
+            *mut c_void,
+            *const u32,
+            usize,
+            *mut *const c_char,
+            usize,
+        ) -> c_int,
+        set_str: unsafe extern "C" fn(
+            *mut c_void,
+            *const u32,
+            usize,
+            *const *const c_char,
+            usize,
+        ) -> c_int,
+        get_bin: unsafe extern "C" fn(
+            *mut c_void,
+            *const u32,
+            usize,
+            *mut usize,
+            *mut *const u8,
+            usize,
+        ) -> c_int,
+        set_bin: unsafe extern "C" fn(
+            *mut c_void,
+            *const u32,
+            usize,
+            *const usize,
+            *const *const u8,
+            usize,
+        ) -> c_int,
     },
 }
 
@@ -206,9 +247,11 @@ impl Slave {
         }
         // SAFETY: loading the FMU's library runs its initialisers; FMUs are trusted code by
         // the nature of co-simulation (the user chose to run them).
-        let lib = unsafe { Library::open(Some(&so), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| MasterError::Load {
-            path: so.display().to_string(),
-            reason: e.to_string(),
+        let lib = unsafe { Library::open(Some(&so), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| {
+            MasterError::Load {
+                path: so.display().to_string(),
+                reason: e.to_string(),
+            }
         })?;
         let required: &[&str] = match md.version {
             Version::V2 => &f2::SYMBOLS,
@@ -232,14 +275,22 @@ impl Slave {
             sink: log.clone(),
         });
         let env_ptr = &*env as *const Env as *mut c_void;
-        let name_c = CString::new(name).map_err(|_| MasterError::System(format!("instance name `{name}` has a NUL")))?;
-        let token_c = CString::new(md.token.clone()).map_err(|_| MasterError::Description("token has a NUL".into()))?;
+        let name_c = CString::new(name)
+            .map_err(|_| MasterError::System(format!("instance name `{name}` has a NUL")))?;
+        let token_c = CString::new(md.token.clone())
+            .map_err(|_| MasterError::Description("token has a NUL".into()))?;
         let resources = unpacked.dir.join("resources");
         // SAFETY: x86-64 SysV: our non-variadic logger may be called through the header's
         // variadic pointer type; we only read the fixed arguments.
         let logger: f2::Fmi2Logger = unsafe {
             std::mem::transmute::<
-                unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char),
+                unsafe extern "C" fn(
+                    *mut c_void,
+                    *const c_char,
+                    c_int,
+                    *const c_char,
+                    *const c_char,
+                ),
                 f2::Fmi2Logger,
             >(logger2)
         };
@@ -255,10 +306,27 @@ impl Slave {
         let (api, inst) = unsafe {
             match md.version {
                 Version::V2 => {
-                    type Inst2 = unsafe extern "C" fn(*const c_char, c_int, *const c_char, *const c_char, *const Fmi2CallbackFunctions, c_int, c_int) -> *mut c_void;
+                    type Inst2 = unsafe extern "C" fn(
+                        *const c_char,
+                        c_int,
+                        *const c_char,
+                        *const c_char,
+                        *const Fmi2CallbackFunctions,
+                        c_int,
+                        c_int,
+                    ) -> *mut c_void;
                     let instantiate: Inst2 = bind(&lib, "fmi2Instantiate")?;
-                    let uri = CString::new(format!("file://{}", resources.display())).unwrap_or_default();
-                    let inst = instantiate(name_c.as_ptr(), f2::FMI2_COSIMULATION, token_c.as_ptr(), uri.as_ptr(), &*callbacks, 0, 0);
+                    let uri =
+                        CString::new(format!("file://{}", resources.display())).unwrap_or_default();
+                    let inst = instantiate(
+                        name_c.as_ptr(),
+                        f2::FMI2_COSIMULATION,
+                        token_c.as_ptr(),
+                        uri.as_ptr(),
+                        &*callbacks,
+                        0,
+                        0,
+                    );
                     let api = Api::V2 {
                         free: bind(&lib, "fmi2FreeInstance")?,
                         setup: bind(&lib, "fmi2SetupExperiment")?,
@@ -278,10 +346,37 @@ impl Slave {
                     (api, inst)
                 }
                 Version::V3 => {
-                    type Inst3 = unsafe extern "C" fn(*const c_char, *const c_char, *const c_char, bool, bool, bool, bool, *const u32, usize, *mut c_void, Option<f3::Fmi3LogMessage>, *mut c_void) -> *mut c_void;
+                    type Inst3 = unsafe extern "C" fn(
+                        *const c_char,
+                        *const c_char,
+                        *const c_char,
+                        bool,
+                        bool,
+                        bool,
+                        bool,
+                        *const u32,
+                        usize,
+                        *mut c_void,
+                        Option<f3::Fmi3LogMessage>,
+                        *mut c_void,
+                    ) -> *mut c_void;
                     let instantiate: Inst3 = bind(&lib, "fmi3InstantiateCoSimulation")?;
-                    let path = CString::new(format!("{}/", resources.display())).unwrap_or_default();
-                    let inst = instantiate(name_c.as_ptr(), token_c.as_ptr(), path.as_ptr(), false, false, false, false, std::ptr::null(), 0, env_ptr, Some(logger3), std::ptr::null_mut());
+                    let path =
+                        CString::new(format!("{}/", resources.display())).unwrap_or_default();
+                    let inst = instantiate(
+                        name_c.as_ptr(),
+                        token_c.as_ptr(),
+                        path.as_ptr(),
+                        false,
+                        false,
+                        false,
+                        false,
+                        std::ptr::null(),
+                        0,
+                        env_ptr,
+                        Some(logger3),
+                        std::ptr::null_mut(),
+                    );
                     let api = Api::V3 {
                         free: bind(&lib, "fmi3FreeInstance")?,
                         enter_init: bind(&lib, "fmi3EnterInitializationMode")?,
@@ -339,7 +434,15 @@ impl Slave {
         let log = self
             .log
             .lock()
-            .map(|l| l.iter().rev().take(5).rev().cloned().collect::<Vec<_>>().join("\n"))
+            .map(|l| {
+                l.iter()
+                    .rev()
+                    .take(5)
+                    .rev()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join("\n")
+            })
             .unwrap_or_default();
         Err(MasterError::Call {
             fmu: self.name.clone(),
@@ -360,7 +463,9 @@ impl Slave {
     pub fn enter_initialization(&mut self, start_s: f64, stop_s: f64) -> Result<(), MasterError> {
         // SAFETY: `inst` is live; the functions were bound with the header's signatures.
         match &self.api {
-            Api::V2 { setup, enter_init, .. } => {
+            Api::V2 {
+                setup, enter_init, ..
+            } => {
                 let st = unsafe { setup(self.inst, 0, 0.0, start_s, 1, stop_s) };
                 self.check("fmi2SetupExperiment", st)?;
                 // SAFETY: as above.
@@ -397,7 +502,11 @@ impl Slave {
             Api::V3 { do_step, .. } => {
                 let (mut ev, mut term, mut early, mut last) = (false, false, false, 0.0);
                 // SAFETY: as above; the out-pointers are live locals.
-                let st = unsafe { do_step(self.inst, t_s, h_s, true, &mut ev, &mut term, &mut early, &mut last) };
+                let st = unsafe {
+                    do_step(
+                        self.inst, t_s, h_s, true, &mut ev, &mut term, &mut early, &mut last,
+                    )
+                };
                 self.check("fmi3DoStep", st)?;
                 if term {
                     return Err(MasterError::Call {
@@ -433,48 +542,82 @@ impl Slave {
             match (&self.api, var.ty) {
                 (Api::V2 { get_real, .. }, VarType::Real) => {
                     let mut v = vec![0.0; 1];
-                    self.check("fmi2GetReal", get_real(self.inst, vr.as_ptr(), 1, v.as_mut_ptr()))?;
+                    self.check(
+                        "fmi2GetReal",
+                        get_real(self.inst, vr.as_ptr(), 1, v.as_mut_ptr()),
+                    )?;
                     Ok(Value::Real(v))
                 }
                 (Api::V2 { get_int, .. }, VarType::Integer) => {
                     let mut v = vec![0; 1];
-                    self.check("fmi2GetInteger", get_int(self.inst, vr.as_ptr(), 1, v.as_mut_ptr()))?;
+                    self.check(
+                        "fmi2GetInteger",
+                        get_int(self.inst, vr.as_ptr(), 1, v.as_mut_ptr()),
+                    )?;
                     Ok(Value::Integer(v))
                 }
                 (Api::V2 { get_bool, .. }, VarType::Boolean) => {
                     let mut v = [0 as c_int; 1];
-                    self.check("fmi2GetBoolean", get_bool(self.inst, vr.as_ptr(), 1, v.as_mut_ptr()))?;
+                    self.check(
+                        "fmi2GetBoolean",
+                        get_bool(self.inst, vr.as_ptr(), 1, v.as_mut_ptr()),
+                    )?;
                     Ok(Value::Boolean(vec![v[0] != 0]))
                 }
                 (Api::V2 { get_str, .. }, VarType::String) => {
                     let mut p = [std::ptr::null::<c_char>(); 1];
-                    self.check("fmi2GetString", get_str(self.inst, vr.as_ptr(), 1, p.as_mut_ptr()))?;
+                    self.check(
+                        "fmi2GetString",
+                        get_str(self.inst, vr.as_ptr(), 1, p.as_mut_ptr()),
+                    )?;
                     Ok(Value::String(cstr(p[0])))
                 }
                 (Api::V3 { get_f64, .. }, VarType::Real) => {
                     let mut v = vec![0.0; n];
-                    self.check("fmi3GetFloat64", get_f64(self.inst, vr.as_ptr(), 1, v.as_mut_ptr(), n))?;
+                    self.check(
+                        "fmi3GetFloat64",
+                        get_f64(self.inst, vr.as_ptr(), 1, v.as_mut_ptr(), n),
+                    )?;
                     Ok(Value::Real(v))
                 }
                 (Api::V3 { get_i32, .. }, VarType::Integer) => {
                     let mut v = vec![0; n];
-                    self.check("fmi3GetInt32", get_i32(self.inst, vr.as_ptr(), 1, v.as_mut_ptr(), n))?;
+                    self.check(
+                        "fmi3GetInt32",
+                        get_i32(self.inst, vr.as_ptr(), 1, v.as_mut_ptr(), n),
+                    )?;
                     Ok(Value::Integer(v))
                 }
                 (Api::V3 { get_bool, .. }, VarType::Boolean) => {
                     let mut v = vec![0u8; n];
-                    self.check("fmi3GetBoolean", get_bool(self.inst, vr.as_ptr(), 1, v.as_mut_ptr(), n))?;
+                    self.check(
+                        "fmi3GetBoolean",
+                        get_bool(self.inst, vr.as_ptr(), 1, v.as_mut_ptr(), n),
+                    )?;
                     Ok(Value::Boolean(v.into_iter().map(|b| b != 0).collect()))
                 }
                 (Api::V3 { get_str, .. }, VarType::String) => {
                     let mut p = [std::ptr::null::<c_char>(); 1];
-                    self.check("fmi3GetString", get_str(self.inst, vr.as_ptr(), 1, p.as_mut_ptr(), 1))?;
+                    self.check(
+                        "fmi3GetString",
+                        get_str(self.inst, vr.as_ptr(), 1, p.as_mut_ptr(), 1),
+                    )?;
                     Ok(Value::String(cstr(p[0])))
                 }
                 (Api::V3 { get_bin, .. }, VarType::Binary) => {
                     let mut sz = [0usize; 1];
                     let mut p = [std::ptr::null::<u8>(); 1];
-                    self.check("fmi3GetBinary", get_bin(self.inst, vr.as_ptr(), 1, sz.as_mut_ptr(), p.as_mut_ptr(), 1))?;
+                    self.check(
+                        "fmi3GetBinary",
+                        get_bin(
+                            self.inst,
+                            vr.as_ptr(),
+                            1,
+                            sz.as_mut_ptr(),
+                            p.as_mut_ptr(),
+                            1,
+                        ),
+                    )?;
                     let bytes = if p[0].is_null() || sz[0] == 0 {
                         Vec::new()
                     } else {
@@ -509,40 +652,68 @@ impl Slave {
         // and every buffer holds exactly the elements the VR needs.
         unsafe {
             match (&self.api, value) {
-                (Api::V2 { set_real, .. }, Value::Real(v)) if var.ty == VarType::Real => {
-                    self.check("fmi2SetReal", set_real(self.inst, vr.as_ptr(), 1, v.as_ptr()))
-                }
-                (Api::V2 { set_int, .. }, Value::Integer(v)) if var.ty == VarType::Integer => {
-                    self.check("fmi2SetInteger", set_int(self.inst, vr.as_ptr(), 1, v.as_ptr()))
-                }
+                (Api::V2 { set_real, .. }, Value::Real(v)) if var.ty == VarType::Real => self
+                    .check(
+                        "fmi2SetReal",
+                        set_real(self.inst, vr.as_ptr(), 1, v.as_ptr()),
+                    ),
+                (Api::V2 { set_int, .. }, Value::Integer(v)) if var.ty == VarType::Integer => self
+                    .check(
+                        "fmi2SetInteger",
+                        set_int(self.inst, vr.as_ptr(), 1, v.as_ptr()),
+                    ),
                 (Api::V2 { set_bool, .. }, Value::Boolean(v)) if var.ty == VarType::Boolean => {
                     let b = [c_int::from(v[0])];
-                    self.check("fmi2SetBoolean", set_bool(self.inst, vr.as_ptr(), 1, b.as_ptr()))
+                    self.check(
+                        "fmi2SetBoolean",
+                        set_bool(self.inst, vr.as_ptr(), 1, b.as_ptr()),
+                    )
                 }
                 (Api::V2 { set_str, .. }, Value::String(s)) if var.ty == VarType::String => {
-                    self.strings = vec![CString::new(s.as_str()).map_err(|_| MasterError::System("string has a NUL".into()))?];
+                    self.strings = vec![
+                        CString::new(s.as_str())
+                            .map_err(|_| MasterError::System("string has a NUL".into()))?,
+                    ];
                     let p = [self.strings[0].as_ptr()];
-                    self.check("fmi2SetString", set_str(self.inst, vr.as_ptr(), 1, p.as_ptr()))
+                    self.check(
+                        "fmi2SetString",
+                        set_str(self.inst, vr.as_ptr(), 1, p.as_ptr()),
+                    )
                 }
-                (Api::V3 { set_f64, .. }, Value::Real(v)) if var.ty == VarType::Real => {
-                    self.check("fmi3SetFloat64", set_f64(self.inst, vr.as_ptr(), 1, v.as_ptr(), v.len()))
-                }
-                (Api::V3 { set_i32, .. }, Value::Integer(v)) if var.ty == VarType::Integer => {
-                    self.check("fmi3SetInt32", set_i32(self.inst, vr.as_ptr(), 1, v.as_ptr(), v.len()))
-                }
+                (Api::V3 { set_f64, .. }, Value::Real(v)) if var.ty == VarType::Real => self.check(
+                    "fmi3SetFloat64",
+                    set_f64(self.inst, vr.as_ptr(), 1, v.as_ptr(), v.len()),
+                ),
+                (Api::V3 { set_i32, .. }, Value::Integer(v)) if var.ty == VarType::Integer => self
+                    .check(
+                        "fmi3SetInt32",
+                        set_i32(self.inst, vr.as_ptr(), 1, v.as_ptr(), v.len()),
+                    ),
                 (Api::V3 { set_bool, .. }, Value::Boolean(v)) if var.ty == VarType::Boolean => {
                     let b: Vec<u8> = v.iter().map(|x| u8::from(*x)).collect();
-                    self.check("fmi3SetBoolean", set_bool(self.inst, vr.as_ptr(), 1, b.as_ptr(), b.len()))
+                    self.check(
+                        "fmi3SetBoolean",
+                        set_bool(self.inst, vr.as_ptr(), 1, b.as_ptr(), b.len()),
+                    )
                 }
                 (Api::V3 { set_str, .. }, Value::String(s)) if var.ty == VarType::String => {
-                    self.strings = vec![CString::new(s.as_str()).map_err(|_| MasterError::System("string has a NUL".into()))?];
+                    self.strings = vec![
+                        CString::new(s.as_str())
+                            .map_err(|_| MasterError::System("string has a NUL".into()))?,
+                    ];
                     let p = [self.strings[0].as_ptr()];
-                    self.check("fmi3SetString", set_str(self.inst, vr.as_ptr(), 1, p.as_ptr(), 1))
+                    self.check(
+                        "fmi3SetString",
+                        set_str(self.inst, vr.as_ptr(), 1, p.as_ptr(), 1),
+                    )
                 }
                 (Api::V3 { set_bin, .. }, Value::Binary(b)) if var.ty == VarType::Binary => {
                     let sz = [b.len()];
                     let p = [b.as_ptr()];
-                    self.check("fmi3SetBinary", set_bin(self.inst, vr.as_ptr(), 1, sz.as_ptr(), p.as_ptr(), 1))
+                    self.check(
+                        "fmi3SetBinary",
+                        set_bin(self.inst, vr.as_ptr(), 1, sz.as_ptr(), p.as_ptr(), 1),
+                    )
                 }
                 _ => Err(MasterError::System(format!(
                     "`{}.{}` is {:?}; the value has another type",

@@ -22,8 +22,8 @@
 //! ```
 
 use super::MasterError;
-use super::import::{Slave, Value};
 use super::description::{VarType, Variable};
+use super::import::{Slave, Value};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -160,7 +160,11 @@ fn toml_to_value(var: &Variable, v: &toml::Value) -> Result<Value, MasterError> 
                 .ok_or_else(err)?,
         ),
         VarType::Boolean => Value::Boolean(
-            list(v).iter().map(toml::Value::as_bool).collect::<Option<Vec<_>>>().ok_or_else(err)?,
+            list(v)
+                .iter()
+                .map(toml::Value::as_bool)
+                .collect::<Option<Vec<_>>>()
+                .ok_or_else(err)?,
         ),
         VarType::String => Value::String(v.as_str().ok_or_else(err)?.to_string()),
         VarType::Binary => Value::Binary(v.as_str().ok_or_else(err)?.as_bytes().to_vec()),
@@ -183,15 +187,24 @@ impl System {
     /// Loads every FMU of `file` (paths relative to `base`) and resolves connections.
     pub fn load(file: SystemFile, base: &Path) -> Result<System, MasterError> {
         if !(file.step_s.is_finite() && file.step_s > 0.0) {
-            return Err(MasterError::System(format!("step_s must be > 0, got {}", file.step_s)));
+            return Err(MasterError::System(format!(
+                "step_s must be > 0, got {}",
+                file.step_s
+            )));
         }
         if !(file.stop_s.is_finite() && file.stop_s >= file.start_s) {
-            return Err(MasterError::System(format!("stop_s {} is before start_s", file.stop_s)));
+            return Err(MasterError::System(format!(
+                "stop_s {} is before start_s",
+                file.stop_s
+            )));
         }
         let mut slaves: Vec<Slave> = Vec::new();
         for f in &file.fmu {
             if slaves.iter().any(|s| s.name == f.name) {
-                return Err(MasterError::System(format!("FMU name `{}` used twice", f.name)));
+                return Err(MasterError::System(format!(
+                    "FMU name `{}` used twice",
+                    f.name
+                )));
             }
             slaves.push(Slave::load(&base.join(&f.path), &f.name)?);
         }
@@ -207,14 +220,22 @@ impl System {
             let (ti, tv) = split(&c.to)?;
             let (a, b) = (index(fi)?, index(ti)?);
             if fv == "*" && tv == "*" {
-                for out in slaves[a].md.variables.iter().filter(|v| v.causality == "output") {
+                for out in slaves[a]
+                    .md
+                    .variables
+                    .iter()
+                    .filter(|v| v.causality == "output")
+                {
                     if let Some(inp) = slaves[b]
                         .md
                         .variables
                         .iter()
                         .find(|v| v.name == out.name && v.causality == "input")
                     {
-                        links.push(Link { from: (a, out.clone()), to: (b, inp.clone()) });
+                        links.push(Link {
+                            from: (a, out.clone()),
+                            to: (b, inp.clone()),
+                        });
                     }
                 }
                 continue;
@@ -222,7 +243,10 @@ impl System {
             let from = slaves[a].variable(fv)?;
             let to = slaves[b].variable(tv)?;
             if from.causality != "output" {
-                return Err(MasterError::System(format!("`{}` is not an output", c.from)));
+                return Err(MasterError::System(format!(
+                    "`{}` is not an output",
+                    c.from
+                )));
             }
             if to.causality != "input" {
                 return Err(MasterError::System(format!("`{}` is not an input", c.to)));
@@ -233,7 +257,10 @@ impl System {
                     c.from, from.ty, from.len, c.to, to.ty, to.len
                 )));
             }
-            links.push(Link { from: (a, from), to: (b, to) });
+            links.push(Link {
+                from: (a, from),
+                to: (b, to),
+            });
         }
         let mut record = Vec::new();
         if file.record.signals.is_empty() {
@@ -251,7 +278,12 @@ impl System {
                 record.push((i, slaves[i].variable(var)?));
             }
         }
-        Ok(System { file, slaves, links, record })
+        Ok(System {
+            file,
+            slaves,
+            links,
+            record,
+        })
     }
 
     /// The loaded FMUs (for their logs).
@@ -294,7 +326,8 @@ impl System {
             if v.len == 1 {
                 rec.columns.push(base);
             } else {
-                rec.columns.extend((0..v.len).map(|k| format!("{base}[{k}]")));
+                rec.columns
+                    .extend((0..v.len).map(|k| format!("{base}[{k}]")));
             }
         }
         for (slave, entry) in self.slaves.iter_mut().zip(&self.file.fmu) {

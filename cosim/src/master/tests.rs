@@ -30,7 +30,10 @@ fn reads_what_the_shell_writes_for_both_versions() {
     assert_eq!(md2.version, Version::V2);
     assert_eq!(md2.model_identifier, "gain");
     let n = md2.variable("n").unwrap();
-    assert_eq!((n.ty, n.causality.as_str(), n.len), (VarType::Integer, "output", 1));
+    assert_eq!(
+        (n.ty, n.causality.as_str(), n.len),
+        (VarType::Integer, "output", 1)
+    );
     assert_eq!(md2.default_step_s, Some(0.1));
     let md3 = parse(&xml(FmiVersion::Fmi3)).unwrap();
     assert_eq!(md3.version, Version::V3);
@@ -68,11 +71,20 @@ fn archive_entries_may_not_escape_the_directory() {
 #[test]
 fn system_file_errors_name_the_problem() {
     let file: super::SystemFile = toml::from_str("step_s = 0.0\nstop_s = 1.0\nfmu = []\n").unwrap();
-    let e = super::System::load(file, std::path::Path::new(".")).err().unwrap();
+    let e = super::System::load(file, std::path::Path::new("."))
+        .err()
+        .unwrap();
     assert!(e.to_string().contains("step_s must be > 0"), "{e}");
-    let file: super::SystemFile =
-        toml::from_str("step_s = 0.1\nstop_s = 1.0\n[[fmu]]\nname = \"a\"\npath = \"/nonexistent.fmu\"\n").unwrap();
-    let e = super::System::load(file, std::path::Path::new(".")).err().unwrap();
+    let file: super::SystemFile = toml::from_str(
+        "step_s = 0.1\nstop_s = 1.0\n[[fmu]]\nname = \"a\"\npath = \"/nonexistent.fmu\"\n",
+    )
+    .unwrap();
+    let e = super::System::load(file, std::path::Path::new("."))
+        .err()
+        .unwrap();
     assert!(e.to_string().contains("/nonexistent.fmu"), "{e}");
-    assert!(toml::from_str::<super::SystemFile>("step_s = 0.1\nstop_s = 1.0\nfmu = []\nbogus = 1\n").is_err());
+    assert!(
+        toml::from_str::<super::SystemFile>("step_s = 0.1\nstop_s = 1.0\nfmu = []\nbogus = 1\n")
+            .is_err()
+    );
 }
