@@ -22,6 +22,14 @@ enum Command {
     Config(cli::config::ConfigArgs),
     /// Package the controller as an FMI 2.0/3.0 FMU, or run FMUs with agrinav's FMI master.
     Fmu(cli::fmu::FmuArgs),
+    /// Run one controller stage on a file and print what it computed (JSON).
+    Inspect(cli::inspect::InspectArgs),
+    /// Estimate the LiDAR pose on the robot from calibration targets (Eq. 4).
+    CalibrateLidar(cli::calibrate::CalibrateArgs),
+    /// Replay a step recording through the controller and print its outputs.
+    Step(cli::step::StepArgs),
+    /// Talk to an RPLIDAR S2 on a serial port: device info, scans.
+    Rplidar(cli::rplidar::RplidarArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -39,5 +47,9 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
     match args.command {
         Command::Config(a) => cli::config::run(a),
         Command::Fmu(a) => cli::fmu::run(a),
+        Command::Inspect(a) => cli::inspect::run(a),
+        Command::CalibrateLidar(a) => cli::calibrate::run(a),
+        Command::Step(a) => cli::step::run(a),
+        Command::Rplidar(a) => cli::rplidar::run(a),
     }
 }
