@@ -12,7 +12,7 @@
 
 use agrinav_controller::Config;
 use agrinav_controller::lidar::ScanView;
-use agrinav_controller::step::{Controller, Inputs, Odometry, Outputs, ScanInput, SensorPose};
+use agrinav_controller::step::{Controller, Inputs, Odometry, Outputs, ScanInput};
 use agrinav_cosim::fmu::controller::{ControllerModel, Layout};
 use agrinav_cosim::fmu::model::{Model, instantiation_token};
 use agrinav_cosim::fmu::ports::FmiVersion;
@@ -337,7 +337,7 @@ impl Direct {
                     ranges_m: r,
                     intensities: None,
                 },
-                sensor_pose: SensorPose::default(),
+                sensor_pose: None,
             }),
             frame: None,
             odometry: Some(Odometry {

@@ -70,7 +70,7 @@ def encode_recording(steps):
         out += struct.pack("<qddffI", s["time_us"], s["angle_min"], s["angle_increment"], RANGE_MIN, RANGE_MAX, len(r))
         out += r.astype("<f4").tobytes()
         out += struct.pack("<I", 0)
-        out += struct.pack("<ddd", 0.0, 0.0, 0.0)
+        out += struct.pack("<Bddd", 0, 0.0, 0.0, 0.0)  # no pose: the config's calibrated one
         if s["frame"] is not None:
             f = s["frame"]
             h, w, _ = f.shape
@@ -110,9 +110,10 @@ def parse_canonical(text):
         i += 1 + 2 * n_int
         assert toks[i].startswith("vis="), line
         d["vis_valid"] = int(toks[i].split("=")[1])
-        d["track_found"], d["track_pixels"], d["pc_left"], d["pc_right"] = (int(t) for t in toks[i + 1 : i + 5])
-        i += 5
-        d["hue"], d["v_vis"], d["theta_vis"], d["lateral_offset"], d["track_angle"] = (_hex(t) for t in toks[i : i + 5])
+        d["track_found"], d["geometry_valid"], d["track_pixels"] = (int(t) for t in toks[i + 1 : i + 4])
+        i += 4
+        (d["pc_left"], d["pc_right"], d["hue"], d["v_vis"], d["theta_vis"], d["lateral_offset"],
+         d["track_angle"]) = (_hex(t) for t in toks[i : i + 7])
         rows.append(d)
     return rows
 

@@ -87,6 +87,7 @@ def _compare(k, got, want):
         assert got["lidar.direction"] == want["direction"], k
     assert got["vision.valid"] == bool(want["vis_valid"]), k
     assert got["vision.track_found"] == bool(want["track_found"]), k
+    assert got["vision.geometry_valid"] == bool(want["geometry_valid"]), k
     assert got["vision.pc_left"] == want["pc_left"] and got["vision.pc_right"] == want["pc_right"], k
     assert got["vision.lateral_offset"] == want["lateral_offset"], k
 
@@ -124,8 +125,8 @@ def test_fmpy_simulate_fmu2_matches_direct_step(fmus, reference):
             row["camera.format"] = 1
     outputs = ["v", "omega", "wheel.left", "wheel.right", "wheel.left_rpm", "wheel.right_rpm", "mode",
                "reason", "faults", "safety", "obstacles.count", "lidar.direction_valid", "lidar.direction",
-               "vision.valid", "vision.track_found", "vision.pc_left", "vision.pc_right",
-               "vision.lateral_offset"]
+               "vision.valid", "vision.track_found", "vision.geometry_valid", "vision.pc_left",
+               "vision.pc_right", "vision.lateral_offset"]
     outputs += [f"obstacle[{j}].{c}" for j in range(K) for c in ("x", "y", "radius")]
     res = simulate_fmu(
         str(fmus[2]), start_time=0.0, stop_time=N_STEPS * H, step_size=H, output_interval=H,
@@ -168,15 +169,17 @@ def test_fmpy_fmu3slave_arrays_and_binary_match_direct_step(fmus, reference, tmp
             slave.setBinary([vr["camera.frame"]], [b""])
         slave.doStep(s["t"], H)
         got = dict(zip(["v", "omega", "wheel.left", "wheel.right", "wheel.left_rpm", "wheel.right_rpm",
-                        "lidar.direction", "vision.lateral_offset"],
+                        "lidar.direction", "vision.lateral_offset", "vision.pc_left", "vision.pc_right"],
                        slave.getFloat64([vr[n] for n in ["v", "omega", "wheel.left", "wheel.right", "wheel.left_rpm",
-                                                         "wheel.right_rpm", "lidar.direction", "vision.lateral_offset"]])))
-        ints = slave.getInt32([vr[n] for n in ["mode", "reason", "faults", "safety", "obstacles.count",
-                                                "vision.pc_left", "vision.pc_right"]])
-        for n, x in zip(["mode", "reason", "faults", "safety", "obstacles.count", "vision.pc_left", "vision.pc_right"], ints):
+                                                         "wheel.right_rpm", "lidar.direction", "vision.lateral_offset",
+                                                         "vision.pc_left", "vision.pc_right"]])))
+        ints = slave.getInt32([vr[n] for n in ["mode", "reason", "faults", "safety", "obstacles.count"]])
+        for n, x in zip(["mode", "reason", "faults", "safety", "obstacles.count"], ints):
             got[n] = x
-        b = slave.getBoolean([vr["lidar.direction_valid"], vr["vision.valid"], vr["vision.track_found"]])
-        got["lidar.direction_valid"], got["vision.valid"], got["vision.track_found"] = (bool(x) for x in b)
+        b = slave.getBoolean([vr["lidar.direction_valid"], vr["vision.valid"], vr["vision.track_found"],
+                              vr["vision.geometry_valid"]])
+        (got["lidar.direction_valid"], got["vision.valid"], got["vision.track_found"],
+         got["vision.geometry_valid"]) = (bool(x) for x in b)
         xs = slave.getFloat64([vr["obstacle.x"], vr["obstacle.y"], vr["obstacle.radius"]], nValues=3 * K)
         got["obstacle"] = list(zip(xs[:K], xs[K:2 * K], xs[2 * K:]))
         _compare(k, got, want[k])

@@ -6,7 +6,8 @@
 //! - parameters: `config.toml` (String, fixed: a whole TOML config, empty = defaults);
 //!   `config.<section>.<key>` (tunable) for every numeric and boolean leaf of the default
 //!   [`Config`], overriding `config.toml` when set to a value other than its start value;
-//!   `scan.range_min`, `scan.range_max`, `scan.pose.x`, `scan.pose.y`, `scan.pose.yaw`.
+//!   `scan.range_min`, `scan.range_max`, `scan.pose.given` (false: the config's calibrated
+//!   LiDAR pose), `scan.pose.x`, `scan.pose.y`, `scan.pose.yaw`.
 //! - inputs: `scan.valid` (a new scan this step), `scan.range[i]` i = 0..N-1 (FMI 3: one
 //!   `Float64` array `scan.range` with `Dimension N`), `scan.angle_min`, `scan.angle_increment`;
 //!   `odometry.valid`, `odometry.v`, `odometry.yaw_rate`; the camera frame the ASAM OSMP way,
@@ -17,7 +18,7 @@
 //! - outputs: `v`, `omega`, `wheel.left`, `wheel.right`, `wheel.left_rpm`, `wheel.right_rpm`,
 //!   `mode`, `reason`, `faults`, `safety`, `lidar.direction_valid`, `lidar.direction`,
 //!   `obstacles.count`, `obstacle[k].x|y|radius` k = 0..K-1 (FMI 3: arrays `obstacle.x|y|radius`),
-//!   `vision.valid`, `vision.track_found`, `vision.lateral_offset`, `vision.track_angle`,
+//!   `vision.valid`, `vision.track_found`, `vision.geometry_valid`, `vision.lateral_offset`, `vision.track_angle`,
 //!   `vision.pc_left`, `vision.pc_right`.
 //!
 //! Timing: `doStep(t, h)` runs the controller at time `t` (µs = round(t·10⁶)) on the inputs set
@@ -72,6 +73,7 @@ struct Ports {
     config_toml: Slot,
     range_min: Slot,
     range_max: Slot,
+    pose_given: Slot,
     pose: [Slot; 3],
     scan_valid: Slot,
     ranges: Slot,
@@ -99,6 +101,7 @@ struct Ports {
     obs: [Slot; 3],
     vis_valid: Slot,
     vis_found: Slot,
+    vis_geom: Slot,
     vis_offset: Slot,
     vis_angle: Slot,
     vis_pc: [Slot; 2],
@@ -215,6 +218,14 @@ fn build(
             "Largest valid range (RPLIDAR S2: 30 m)",
         )
         .unit("m"),
+    )?;
+    let pose_given = add(
+        &mut l,
+        par(
+            "scan.pose.given",
+            boolean(false),
+            "Use scan.pose.* instead of the calibrated [lidar] pose of the config (Eq. 4)",
+        ),
     )?;
     let pose = [
         add(
@@ -532,6 +543,14 @@ fn build(
             "The guide track was segmented",
         ),
     )?;
+    let vis_geom = add(
+        &mut l,
+        PortSpec::output(
+            "vision.geometry_valid",
+            boolean(false),
+            "The camera model projected the track to the ground (offset and angle are meaningful)",
+        ),
+    )?;
     let vis_offset = add(
         &mut l,
         PortSpec::output(
@@ -553,17 +572,22 @@ fn build(
     let vis_pc = [
         add(
             &mut l,
-            PortSpec::output("vision.pc_left", int(0), "PCLeft, Eq. (26)"),
+            PortSpec::output(
+                "vision.pc_left",
+                real(0.0),
+                "PCLeft, Eq. (26): mean track pixels left of the seed column",
+            ),
         )?,
         add(
             &mut l,
-            PortSpec::output("vision.pc_right", int(0), "PCRight, Eq. (26)"),
+            PortSpec::output("vision.pc_right", real(0.0), "PCRight, Eq. (26)"),
         )?,
     ];
     let p = Ports {
         config_toml,
         range_min,
         range_max,
+        pose_given,
         pose,
         scan_valid,
         ranges,
@@ -590,6 +614,7 @@ fn build(
         obs,
         vis_valid,
         vis_found,
+        vis_geom,
         vis_offset,
         vis_angle,
         vis_pc,
@@ -688,8 +713,9 @@ impl ControllerModel {
         v.boolean[p.vis_found.offset] = d.track_found;
         v.real[p.vis_offset.offset] = d.lateral_offset_m;
         v.real[p.vis_angle.offset] = d.track_angle_rad;
-        v.integer[p.vis_pc[0].offset] = i32::try_from(d.pc_left).unwrap_or(i32::MAX);
-        v.integer[p.vis_pc[1].offset] = i32::try_from(d.pc_right).unwrap_or(i32::MAX);
+        v.boolean[p.vis_geom.offset] = d.geometry_valid;
+        v.real[p.vis_pc[0].offset] = d.pc_left;
+        v.real[p.vis_pc[1].offset] = d.pc_right;
     }
 
     /// The controller inputs the port values describe at time `t_s`, and the step.
@@ -712,11 +738,11 @@ impl ControllerModel {
                 ranges_m: &self.ranges_buf,
                 intensities: None,
             },
-            sensor_pose: SensorPose {
+            sensor_pose: v.boolean[p.pose_given.offset].then(|| SensorPose {
                 x_m: v.real[p.pose[0].offset],
                 y_m: v.real[p.pose[1].offset],
                 yaw_rad: v.real[p.pose[2].offset],
-            },
+            }),
         });
         let [w, h, stride, format] = p.cam_dims.map(|s| v.integer[s.offset]);
         let data: &[u8] = match (p.cam_frame, p.cam_lo, p.cam_hi, p.cam_size) {
@@ -895,4 +921,103 @@ pub fn fmu_archive(
         library,
         resources: Vec::new(),
     })?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fmu::instance::Instance;
+    use crate::fmu::model::instantiation_token;
+    use crate::fmu::ports::Causality;
+
+    fn instance(version: FmiVersion) -> Instance<ControllerModel> {
+        let layout = Layout {
+            beams: 36,
+            obstacles: 4,
+        };
+        let token = instantiation_token::<ControllerModel>(version, &layout).unwrap();
+        let mut i = Instance::<ControllerModel>::new("t", version, &token, false, None).unwrap();
+        i.enter_initialization().unwrap();
+        i.exit_initialization().unwrap();
+        i
+    }
+
+    /// Every output write lands in its own slot: after steps with all inputs given, every
+    /// parameter still holds its start value and every input what was set.
+    #[test]
+    fn outputs_never_clobber_parameters_or_inputs() {
+        for version in [FmiVersion::Fmi2, FmiVersion::Fmi3] {
+            let mut i = instance(version);
+            let ports = i.ports.clone();
+            let set = |i: &mut Instance<ControllerModel>, name: &str, x: f64| {
+                let vr = ports.by_name(name).unwrap().vr;
+                let n = ports.slot(vr).unwrap().len;
+                i.set_real("t", &[vr], &vec![x; n]).unwrap();
+            };
+            let r0 = if version == FmiVersion::Fmi2 {
+                "scan.range[0]"
+            } else {
+                "scan.range"
+            };
+            set(&mut i, r0, 2.0);
+            set(&mut i, "odometry.v", 0.3);
+            let vr_valid = ports.by_name("scan.valid").unwrap().vr;
+            i.set_boolean("t", &[vr_valid], &[true]).unwrap();
+            let before = i.values.clone();
+            for k in 0..3 {
+                i.do_step("t", f64::from(k) * 0.1, 0.1).unwrap();
+            }
+            for p in ports.ports() {
+                if !matches!(p.causality, Causality::Parameter | Causality::Input) {
+                    continue;
+                }
+                let s = ports.slot(p.vr).unwrap();
+                let r = s.offset..s.offset + s.len;
+                let same = match s.ty {
+                    PortType::Real => before.real[r.clone()]
+                        .iter()
+                        .zip(&i.values.real[r])
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    PortType::Integer => before.integer[r.clone()] == i.values.integer[r],
+                    PortType::Boolean => before.boolean[r.clone()] == i.values.boolean[r],
+                    PortType::String => before.string[s.offset] == i.values.string[s.offset],
+                    PortType::Binary => before.binary[s.offset] == i.values.binary[s.offset],
+                };
+                assert!(same, "{version:?}: `{}` changed by a step", p.name);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_config_parameter_values_are_refused_with_the_key() {
+        let mut i = instance(FmiVersion::Fmi2);
+        let ports = i.ports.clone();
+        let leaf = ports
+            .ports()
+            .iter()
+            .find(|p| p.name.starts_with("config.") && p.ty == PortType::Real)
+            .expect("the default config has numeric values")
+            .clone();
+        let key = leaf.name.trim_start_matches("config.").to_string();
+        // A value the config validation refuses is reported with the key's name.
+        i.set_real("t", &[leaf.vr], &[f64::NAN]).unwrap();
+        let e = i.do_step("t", 0.0, 0.1).unwrap_err();
+        assert!(e.to_string().contains(&key), "{e}");
+        assert_eq!(i.phase, crate::fmu::instance::Phase::Error);
+        // After a reset the parameters are back at their start values: the default config.
+        i.reset().unwrap();
+        let cfg = ControllerModel::new(
+            FmiVersion::Fmi2,
+            &Layout {
+                beams: 36,
+                obstacles: 4,
+            },
+            &ports,
+            &i.values,
+        )
+        .unwrap()
+        .config_from(&i.values)
+        .unwrap();
+        assert_eq!(cfg, Config::default());
+    }
 }
