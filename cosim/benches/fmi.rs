@@ -24,6 +24,22 @@ use std::time::Instant;
 
 const BEAMS: usize = 720;
 const H_S: f64 = 0.1;
+const SCALARS: [&str; 4] = [
+    "scan.angle_min",
+    "scan.angle_increment",
+    "odometry.v",
+    "odometry.yaw_rate",
+];
+const BOOLS: [&str; 2] = ["scan.valid", "odometry.valid"];
+const OUT_REAL: [&str; 6] = [
+    "v",
+    "omega",
+    "wheel.left",
+    "wheel.right",
+    "wheel.left_rpm",
+    "wheel.right_rpm",
+];
+const OUT_INT: [&str; 4] = ["mode", "reason", "faults", "safety"];
 
 fn ranges(k: usize) -> Vec<f32> {
     (0..BEAMS)
@@ -91,24 +107,10 @@ impl Fmu2 {
             range_vrs: (0..BEAMS)
                 .map(|i| vr(&ports, &format!("scan.range[{i}]")))
                 .collect(),
-            scalar_vrs: [
-                "scan.angle_min",
-                "scan.angle_increment",
-                "odometry.v",
-                "odometry.yaw_rate",
-            ]
-            .map(|n| vr(&ports, n)),
-            bool_vrs: ["scan.valid", "odometry.valid"].map(|n| vr(&ports, n)),
-            out_real: [
-                "v",
-                "omega",
-                "wheel.left",
-                "wheel.right",
-                "wheel.left_rpm",
-                "wheel.right_rpm",
-            ]
-            .map(|n| vr(&ports, n)),
-            out_int: ["mode", "reason", "faults", "safety"].map(|n| vr(&ports, n)),
+            scalar_vrs: SCALARS.map(|n| vr(&ports, n)),
+            bool_vrs: BOOLS.map(|n| vr(&ports, n)),
+            out_real: OUT_REAL.map(|n| vr(&ports, n)),
+            out_int: OUT_INT.map(|n| vr(&ports, n)),
             t: 0.0,
         }
     }
@@ -223,24 +225,10 @@ impl Fmu3 {
         Fmu3 {
             c,
             range_vr: [vr(&ports, "scan.range")],
-            scalar_vrs: [
-                "scan.angle_min",
-                "scan.angle_increment",
-                "odometry.v",
-                "odometry.yaw_rate",
-            ]
-            .map(|n| vr(&ports, n)),
-            bool_vrs: ["scan.valid", "odometry.valid"].map(|n| vr(&ports, n)),
-            out_real: [
-                "v",
-                "omega",
-                "wheel.left",
-                "wheel.right",
-                "wheel.left_rpm",
-                "wheel.right_rpm",
-            ]
-            .map(|n| vr(&ports, n)),
-            out_int: ["mode", "reason", "faults", "safety"].map(|n| vr(&ports, n)),
+            scalar_vrs: SCALARS.map(|n| vr(&ports, n)),
+            bool_vrs: BOOLS.map(|n| vr(&ports, n)),
+            out_real: OUT_REAL.map(|n| vr(&ports, n)),
+            out_int: OUT_INT.map(|n| vr(&ports, n)),
             t: 0.0,
         }
     }

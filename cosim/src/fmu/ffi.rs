@@ -102,3 +102,123 @@ pub unsafe fn osmp_bytes<'a>(lo: i32, hi: i32, size: i32) -> Result<&'a [u8], St
     // the duration of the step; it is non-null and `n` is bounded.
     Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
 }
+
+/// What an `fmi2FMUstate` / `fmi3FMUState` points to: a snapshot of one instance, tagged so
+/// that a foreign or freed pointer is refused rather than read.
+pub struct FmuState {
+    magic: u64,
+    /// The instance snapshot ([`super::instance::Instance::snapshot`]).
+    pub bytes: Vec<u8>,
+}
+
+/// The state behind `p`, if it is one of ours (tag `magic`).
+///
+/// # Safety
+/// `p` must be NULL or a pointer this FMU handed out through [`put_state`] and not yet freed.
+pub unsafe fn state_mut<'a>(
+    func: &'static str,
+    p: *mut std::ffi::c_void,
+    magic: u64,
+) -> Result<&'a mut FmuState, ShellError> {
+    let s = p as *mut FmuState;
+    // SAFETY: non-null pointers are live `FmuState`s per the contract; the tag is checked.
+    if s.is_null() || unsafe { (*s).magic } != magic {
+        return Err(ShellError::Invalid {
+            func,
+            what: "not an FMU state of this FMU".into(),
+        });
+    }
+    // SAFETY: checked above.
+    Ok(unsafe { &mut *s })
+}
+
+/// Stores `bytes` in `*slot`: into the state already there when it is ours, else a new one.
+///
+/// # Safety
+/// `slot` must be NULL or writable; `*slot` NULL or a state handed out by this FMU.
+pub unsafe fn put_state(
+    func: &'static str,
+    slot: *mut *mut std::ffi::c_void,
+    magic: u64,
+    bytes: Vec<u8>,
+) -> Result<(), ShellError> {
+    if slot.is_null() {
+        return Err(ShellError::Null {
+            func,
+            arg: "FMUstate",
+        });
+    }
+    // SAFETY: `slot` is writable and `*slot` is NULL or ours, per the contract.
+    unsafe {
+        match state_mut(func, *slot, magic) {
+            Ok(s) => s.bytes = bytes,
+            Err(_) => *slot = Box::into_raw(Box::new(FmuState { magic, bytes })) as *mut _,
+        }
+    }
+    Ok(())
+}
+
+/// Frees `*slot` (NULL is fine) and sets it to NULL.
+///
+/// # Safety
+/// As for [`put_state`].
+pub unsafe fn free_state(
+    func: &'static str,
+    slot: *mut *mut std::ffi::c_void,
+    magic: u64,
+) -> Result<(), ShellError> {
+    // SAFETY: per the contract.
+    unsafe {
+        if slot.is_null() || (*slot).is_null() {
+            return Ok(());
+        }
+        state_mut(func, *slot, magic)?;
+        drop(Box::from_raw(*slot as *mut FmuState));
+        *slot = std::ptr::null_mut();
+    }
+    Ok(())
+}
+
+/// Copies the state's bytes into `buf`, which must be exactly as large.
+///
+/// # Safety
+/// `state` as for [`state_mut`]; `buf` writable for `size` bytes.
+pub unsafe fn copy_state_out(
+    func: &'static str,
+    state: *mut std::ffi::c_void,
+    magic: u64,
+    buf: *mut u8,
+    size: usize,
+) -> Result<(), ShellError> {
+    // SAFETY: per the contract.
+    let s = unsafe { state_mut(func, state, magic)? };
+    if size != s.bytes.len() {
+        return Err(ShellError::Size {
+            func,
+            what: format!("buffer is {size} bytes, the state needs {}", s.bytes.len()),
+        });
+    }
+    // SAFETY: per the contract.
+    unsafe { slice_mut(func, "serializedState", buf, size)? }.copy_from_slice(&s.bytes);
+    Ok(())
+}
+
+/// Writes the state's size to `size`.
+///
+/// # Safety
+/// `state` as for [`state_mut`]; `size` NULL or writable.
+pub unsafe fn state_size(
+    func: &'static str,
+    state: *mut std::ffi::c_void,
+    magic: u64,
+    size: *mut usize,
+) -> Result<(), ShellError> {
+    // SAFETY: per the contract.
+    let s = unsafe { state_mut(func, state, magic)? };
+    if size.is_null() {
+        return Err(ShellError::Null { func, arg: "size" });
+    }
+    // SAFETY: non-null and writable per the contract.
+    unsafe { *size = s.bytes.len() };
+    Ok(())
+}

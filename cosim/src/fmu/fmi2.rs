@@ -4,7 +4,10 @@
 //! cdylib. Every function null-checks its pointers, runs inside `catch_unwind`, and reports a
 //! refusal as `fmi2Error` plus a message through the logger callback.
 
-use super::ffi::{log_text, slice, slice_mut, string};
+use super::ffi::{
+    copy_state_out, free_state, log_text, put_state, slice, slice_mut, state_mut, state_size,
+    string,
+};
 use super::instance::{Instance, LogFn, Phase, Severity, ShellError};
 use super::model::Model;
 use super::ports::{FmiVersion, PortType};
@@ -69,12 +72,6 @@ pub struct Component<M: Model> {
     /// The version-neutral instance.
     pub inst: Instance<M>,
     strings: Vec<CString>,
-}
-
-/// What an `fmi2FMUstate` points to.
-struct FmuState {
-    magic: u64,
-    bytes: Vec<u8>,
 }
 
 fn status_code(sev: Severity) -> Fmi2Status {
@@ -340,6 +337,55 @@ simple!(
     reset, "Reset", reset
 );
 
+type GetFn<M, T> = fn(&Instance<M>, &'static str, &[u32], &mut [T]) -> Result<(), ShellError>;
+type SetFn<M, T> = fn(&mut Instance<M>, &'static str, &[u32], &[T]) -> Result<(), ShellError>;
+
+/// Shared body of `fmi2GetReal`/`fmi2GetInteger`.
+///
+/// # Safety
+/// `vr` and `value` must hold `nvr` elements (or be NULL with `nvr == 0`).
+unsafe fn get_values<M: Model, T>(
+    c: Fmi2Component,
+    func: &'static str,
+    vr: *const Fmi2Vr,
+    nvr: usize,
+    value: *mut T,
+    get: GetFn<M, T>,
+) -> Fmi2Status {
+    // SAFETY: pointer contracts as documented.
+    unsafe {
+        with::<M>(c, func, |comp| {
+            let vrs = slice(func, "vr", vr, nvr)?;
+            let out = slice_mut(func, "value", value, nvr)?;
+            get(&comp.inst, func, vrs, out)?;
+            Ok(FMI2_OK)
+        })
+    }
+}
+
+/// Shared body of `fmi2SetReal`/`fmi2SetInteger`.
+///
+/// # Safety
+/// As for [`get_values`].
+unsafe fn set_values<M: Model, T>(
+    c: Fmi2Component,
+    func: &'static str,
+    vr: *const Fmi2Vr,
+    nvr: usize,
+    value: *const T,
+    set: SetFn<M, T>,
+) -> Fmi2Status {
+    // SAFETY: pointer contracts as documented.
+    unsafe {
+        with::<M>(c, func, |comp| {
+            let vrs = slice(func, "vr", vr, nvr)?;
+            let vals = slice(func, "value", value, nvr)?;
+            set(&mut comp.inst, func, vrs, vals)?;
+            Ok(FMI2_OK)
+        })
+    }
+}
+
 /// `fmi2GetReal`.
 ///
 /// # Safety
@@ -350,15 +396,8 @@ pub unsafe fn get_real<M: Model>(
     nvr: usize,
     value: *mut f64,
 ) -> Fmi2Status {
-    // SAFETY: pointer contracts as documented.
-    unsafe {
-        with::<M>(c, "GetReal", |comp| {
-            let vrs = slice("GetReal", "vr", vr, nvr)?;
-            let out = slice_mut("GetReal", "value", value, nvr)?;
-            comp.inst.get_real("GetReal", vrs, out)?;
-            Ok(FMI2_OK)
-        })
-    }
+    // SAFETY: forwarded contract.
+    unsafe { get_values::<M, f64>(c, "GetReal", vr, nvr, value, Instance::get_real) }
 }
 
 /// `fmi2SetReal`.
@@ -371,15 +410,8 @@ pub unsafe fn set_real<M: Model>(
     nvr: usize,
     value: *const f64,
 ) -> Fmi2Status {
-    // SAFETY: pointer contracts as documented.
-    unsafe {
-        with::<M>(c, "SetReal", |comp| {
-            let vrs = slice("SetReal", "vr", vr, nvr)?;
-            let vals = slice("SetReal", "value", value, nvr)?;
-            comp.inst.set_real("SetReal", vrs, vals)?;
-            Ok(FMI2_OK)
-        })
-    }
+    // SAFETY: forwarded contract.
+    unsafe { set_values::<M, f64>(c, "SetReal", vr, nvr, value, Instance::set_real) }
 }
 
 /// `fmi2GetInteger`.
@@ -392,15 +424,8 @@ pub unsafe fn get_integer<M: Model>(
     nvr: usize,
     value: *mut c_int,
 ) -> Fmi2Status {
-    // SAFETY: pointer contracts as documented.
-    unsafe {
-        with::<M>(c, "GetInteger", |comp| {
-            let vrs = slice("GetInteger", "vr", vr, nvr)?;
-            let out = slice_mut("GetInteger", "value", value, nvr)?;
-            comp.inst.get_integer("GetInteger", vrs, out)?;
-            Ok(FMI2_OK)
-        })
-    }
+    // SAFETY: forwarded contract.
+    unsafe { get_values::<M, c_int>(c, "GetInteger", vr, nvr, value, Instance::get_integer) }
 }
 
 /// `fmi2SetInteger`.
@@ -413,15 +438,8 @@ pub unsafe fn set_integer<M: Model>(
     nvr: usize,
     value: *const c_int,
 ) -> Fmi2Status {
-    // SAFETY: pointer contracts as documented.
-    unsafe {
-        with::<M>(c, "SetInteger", |comp| {
-            let vrs = slice("SetInteger", "vr", vr, nvr)?;
-            let vals = slice("SetInteger", "value", value, nvr)?;
-            comp.inst.set_integer("SetInteger", vrs, vals)?;
-            Ok(FMI2_OK)
-        })
-    }
+    // SAFETY: forwarded contract.
+    unsafe { set_values::<M, c_int>(c, "SetInteger", vr, nvr, value, Instance::set_integer) }
 }
 
 /// `fmi2GetBoolean`.
@@ -573,41 +591,10 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState
     // SAFETY: pointer contracts as documented.
     unsafe {
         with::<M>(c, "GetFMUstate", |comp| {
-            if state.is_null() {
-                return Err(ShellError::Null {
-                    func: "GetFMUstate",
-                    arg: "FMUstate",
-                });
-            }
-            let bytes = comp.inst.snapshot();
-            let existing = *state as *mut FmuState;
-            if !existing.is_null() && (*existing).magic == STATE_MAGIC {
-                (*existing).bytes = bytes;
-            } else {
-                *state = Box::into_raw(Box::new(FmuState {
-                    magic: STATE_MAGIC,
-                    bytes,
-                })) as Fmi2FmuState;
-            }
+            put_state("GetFMUstate", state, STATE_MAGIC, comp.inst.snapshot())?;
             Ok(FMI2_OK)
         })
     }
-}
-
-unsafe fn state_ref<'a>(
-    func: &'static str,
-    state: Fmi2FmuState,
-) -> Result<&'a FmuState, ShellError> {
-    let p = state as *const FmuState;
-    // SAFETY: non-null states were created by `get_fmu_state`/`deserialize` (caller contract).
-    if p.is_null() || unsafe { (*p).magic } != STATE_MAGIC {
-        return Err(ShellError::Invalid {
-            func,
-            what: "not an FMU state of this FMU".into(),
-        });
-    }
-    // SAFETY: checked above.
-    Ok(unsafe { &*p })
 }
 
 /// `fmi2SetFMUstate`.
@@ -618,7 +605,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> 
     // SAFETY: pointer contracts as documented.
     unsafe {
         with::<M>(c, "SetFMUstate", |comp| {
-            let s = state_ref("SetFMUstate", state)?;
+            let s = state_mut("SetFMUstate", state, STATE_MAGIC)?;
             comp.inst.restore("SetFMUstate", &s.bytes)?;
             Ok(FMI2_OK)
         })
@@ -633,12 +620,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
     // SAFETY: pointer contracts as documented.
     unsafe {
         with::<M>(c, "FreeFMUstate", |_| {
-            if state.is_null() || (*state).is_null() {
-                return Ok(FMI2_OK);
-            }
-            state_ref("FreeFMUstate", *state)?;
-            drop(Box::from_raw(*state as *mut FmuState));
-            *state = std::ptr::null_mut();
+            free_state("FreeFMUstate", state, STATE_MAGIC)?;
             Ok(FMI2_OK)
         })
     }
@@ -656,14 +638,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     // SAFETY: pointer contracts as documented.
     unsafe {
         with::<M>(c, "SerializedFMUstateSize", |_| {
-            let s = state_ref("SerializedFMUstateSize", state)?;
-            if size.is_null() {
-                return Err(ShellError::Null {
-                    func: "SerializedFMUstateSize",
-                    arg: "size",
-                });
-            }
-            *size = s.bytes.len();
+            state_size("SerializedFMUstateSize", state, STATE_MAGIC, size)?;
             Ok(FMI2_OK)
         })
     }
@@ -682,16 +657,13 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     // SAFETY: pointer contracts as documented.
     unsafe {
         with::<M>(c, "SerializeFMUstate", |_| {
-            let func = "SerializeFMUstate";
-            let s = state_ref(func, state)?;
-            if size != s.bytes.len() {
-                return Err(ShellError::Size {
-                    func,
-                    what: format!("buffer is {size} bytes, the state needs {}", s.bytes.len()),
-                });
-            }
-            let out = slice_mut(func, "serializedState", bytes as *mut u8, size)?;
-            out.copy_from_slice(&s.bytes);
+            copy_state_out(
+                "SerializeFMUstate",
+                state,
+                STATE_MAGIC,
+                bytes as *mut u8,
+                size,
+            )?;
             Ok(FMI2_OK)
         })
     }
@@ -712,28 +684,13 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
         with::<M>(c, "DeSerializeFMUstate", |comp| {
             let func = "DeSerializeFMUstate";
             let data = slice(func, "serializedState", bytes as *const u8, size)?;
-            if state.is_null() {
-                return Err(ShellError::Null {
-                    func,
-                    arg: "FMUstate",
-                });
-            }
             comp.inst
                 .check_snapshot(data)
                 .map_err(|e| ShellError::Invalid {
                     func,
                     what: e.to_string(),
                 })?;
-            let bytes = data.to_vec();
-            let existing = *state as *mut FmuState;
-            if !existing.is_null() && (*existing).magic == STATE_MAGIC {
-                (*existing).bytes = bytes;
-            } else {
-                *state = Box::into_raw(Box::new(FmuState {
-                    magic: STATE_MAGIC,
-                    bytes,
-                })) as Fmi2FmuState;
-            }
+            put_state(func, state, STATE_MAGIC, data.to_vec())?;
             Ok(FMI2_OK)
         })
     }

@@ -3,7 +3,10 @@
 //! FMU). Model-Exchange, Scheduled-Execution, clock and event-mode functions return `fmi3Error`
 //! with a message. [`crate::export_fmi3!`] stamps out the symbols in a cdylib.
 
-use super::ffi::{log_text, slice, slice_mut, string};
+use super::ffi::{
+    copy_state_out, free_state, log_text, put_state, slice, slice_mut, state_mut, state_size,
+    string,
+};
 use super::instance::{Instance, Phase, Severity, ShellError};
 use super::model::Model;
 use super::ports::{Causality, FmiVersion, PortType};
@@ -47,11 +50,6 @@ pub struct Component<M: Model> {
     /// The version-neutral instance.
     pub inst: Instance<M>,
     strings: Vec<CString>,
-}
-
-struct FmuState {
-    magic: u64,
-    bytes: Vec<u8>,
 }
 
 fn status_code(sev: Severity) -> Fmi3Status {
@@ -333,6 +331,59 @@ pub unsafe fn absent_type<M: Model>(
     }
 }
 
+type GetFn<M, T> = fn(&Instance<M>, &'static str, &[u32], &mut [T]) -> Result<(), ShellError>;
+type SetFn<M, T> = fn(&mut Instance<M>, &'static str, &[u32], &[T]) -> Result<(), ShellError>;
+
+/// Shared body of `fmi3GetFloat64`/`fmi3GetInt32`.
+///
+/// # Safety
+/// `vrs` holds `nvr`, `values` `n_values` elements.
+unsafe fn get_values<M: Model, T>(
+    c: Fmi3Instance,
+    func: &'static str,
+    vrs: *const Fmi3Vr,
+    nvr: usize,
+    values: *mut T,
+    n_values: usize,
+    get: GetFn<M, T>,
+) -> Fmi3Status {
+    // SAFETY: contracts as documented.
+    unsafe {
+        with::<M>(c, func, |comp| {
+            let vrs = slice(func, "valueReferences", vrs, nvr)?;
+            let out = slice_mut(func, "values", values, n_values)?;
+            // The independent variable (VR 0, real slot 0) reads as the current time.
+            comp.inst.values.real[0] = comp.inst.time_s;
+            get(&comp.inst, func, vrs, out)?;
+            Ok(FMI3_OK)
+        })
+    }
+}
+
+/// Shared body of `fmi3SetFloat64`/`fmi3SetInt32`.
+///
+/// # Safety
+/// As for [`get_values`].
+unsafe fn set_values<M: Model, T>(
+    c: Fmi3Instance,
+    func: &'static str,
+    vrs: *const Fmi3Vr,
+    nvr: usize,
+    values: *const T,
+    n_values: usize,
+    set: SetFn<M, T>,
+) -> Fmi3Status {
+    // SAFETY: contracts as documented.
+    unsafe {
+        with::<M>(c, func, |comp| {
+            let vrs = slice(func, "valueReferences", vrs, nvr)?;
+            let v = slice(func, "values", values, n_values)?;
+            set(&mut comp.inst, func, vrs, v)?;
+            Ok(FMI3_OK)
+        })
+    }
+}
+
 /// `fmi3GetFloat64`.
 ///
 /// # Safety
@@ -344,16 +395,17 @@ pub unsafe fn get_float64<M: Model>(
     values: *mut f64,
     n_values: usize,
 ) -> Fmi3Status {
-    // SAFETY: contracts as documented.
+    // SAFETY: forwarded contract.
     unsafe {
-        with::<M>(c, "GetFloat64", |comp| {
-            let vrs = slice("GetFloat64", "valueReferences", vrs, nvr)?;
-            let out = slice_mut("GetFloat64", "values", values, n_values)?;
-            // The independent variable reads as the current time.
-            comp.inst.values.real[0] = comp.inst.time_s;
-            comp.inst.get_real("GetFloat64", vrs, out)?;
-            Ok(FMI3_OK)
-        })
+        get_values::<M, f64>(
+            c,
+            "GetFloat64",
+            vrs,
+            nvr,
+            values,
+            n_values,
+            Instance::get_real,
+        )
     }
 }
 
@@ -368,14 +420,17 @@ pub unsafe fn set_float64<M: Model>(
     values: *const f64,
     n_values: usize,
 ) -> Fmi3Status {
-    // SAFETY: contracts as documented.
+    // SAFETY: forwarded contract.
     unsafe {
-        with::<M>(c, "SetFloat64", |comp| {
-            let vrs = slice("SetFloat64", "valueReferences", vrs, nvr)?;
-            let v = slice("SetFloat64", "values", values, n_values)?;
-            comp.inst.set_real("SetFloat64", vrs, v)?;
-            Ok(FMI3_OK)
-        })
+        set_values::<M, f64>(
+            c,
+            "SetFloat64",
+            vrs,
+            nvr,
+            values,
+            n_values,
+            Instance::set_real,
+        )
     }
 }
 
@@ -390,14 +445,17 @@ pub unsafe fn get_int32<M: Model>(
     values: *mut i32,
     n_values: usize,
 ) -> Fmi3Status {
-    // SAFETY: contracts as documented.
+    // SAFETY: forwarded contract.
     unsafe {
-        with::<M>(c, "GetInt32", |comp| {
-            let vrs = slice("GetInt32", "valueReferences", vrs, nvr)?;
-            let out = slice_mut("GetInt32", "values", values, n_values)?;
-            comp.inst.get_integer("GetInt32", vrs, out)?;
-            Ok(FMI3_OK)
-        })
+        get_values::<M, i32>(
+            c,
+            "GetInt32",
+            vrs,
+            nvr,
+            values,
+            n_values,
+            Instance::get_integer,
+        )
     }
 }
 
@@ -412,14 +470,17 @@ pub unsafe fn set_int32<M: Model>(
     values: *const i32,
     n_values: usize,
 ) -> Fmi3Status {
-    // SAFETY: contracts as documented.
+    // SAFETY: forwarded contract.
     unsafe {
-        with::<M>(c, "SetInt32", |comp| {
-            let vrs = slice("SetInt32", "valueReferences", vrs, nvr)?;
-            let v = slice("SetInt32", "values", values, n_values)?;
-            comp.inst.set_integer("SetInt32", vrs, v)?;
-            Ok(FMI3_OK)
-        })
+        set_values::<M, i32>(
+            c,
+            "SetInt32",
+            vrs,
+            nvr,
+            values,
+            n_values,
+            Instance::set_integer,
+        )
     }
 }
 
@@ -682,22 +743,6 @@ pub unsafe fn get_variable_dependencies<M: Model>(
     }
 }
 
-unsafe fn state_ref<'a>(
-    func: &'static str,
-    state: Fmi3FmuState,
-) -> Result<&'a mut FmuState, ShellError> {
-    let p = state as *mut FmuState;
-    // SAFETY: non-null states come from `get_fmu_state`/`deserialize_fmu_state` (caller contract).
-    if p.is_null() || unsafe { (*p).magic } != STATE_MAGIC {
-        return Err(ShellError::Invalid {
-            func,
-            what: "not an FMU state of this FMU".into(),
-        });
-    }
-    // SAFETY: checked above.
-    Ok(unsafe { &mut *p })
-}
-
 /// `fmi3GetFMUState`.
 ///
 /// # Safety
@@ -706,22 +751,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi3Instance, state: *mut Fmi3FmuState)
     // SAFETY: contracts as documented.
     unsafe {
         with::<M>(c, "GetFMUState", |comp| {
-            if state.is_null() {
-                return Err(ShellError::Null {
-                    func: "GetFMUState",
-                    arg: "FMUState",
-                });
-            }
-            let bytes = comp.inst.snapshot();
-            match state_ref("GetFMUState", *state) {
-                Ok(s) => s.bytes = bytes,
-                Err(_) => {
-                    *state = Box::into_raw(Box::new(FmuState {
-                        magic: STATE_MAGIC,
-                        bytes,
-                    })) as Fmi3FmuState
-                }
-            }
+            put_state("GetFMUState", state, STATE_MAGIC, comp.inst.snapshot())?;
             Ok(FMI3_OK)
         })
     }
@@ -735,7 +765,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi3Instance, state: Fmi3FmuState) -> F
     // SAFETY: contracts as documented.
     unsafe {
         with::<M>(c, "SetFMUState", |comp| {
-            let s = state_ref("SetFMUState", state)?;
+            let s = state_mut("SetFMUState", state, STATE_MAGIC)?;
             comp.inst.restore("SetFMUState", &s.bytes)?;
             Ok(FMI3_OK)
         })
@@ -750,12 +780,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi3Instance, state: *mut Fmi3FmuState
     // SAFETY: contracts as documented.
     unsafe {
         with::<M>(c, "FreeFMUState", |_| {
-            if state.is_null() || (*state).is_null() {
-                return Ok(FMI3_OK);
-            }
-            state_ref("FreeFMUState", *state)?;
-            drop(Box::from_raw(*state as *mut FmuState));
-            *state = std::ptr::null_mut();
+            free_state("FreeFMUState", state, STATE_MAGIC)?;
             Ok(FMI3_OK)
         })
     }
@@ -773,14 +798,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     // SAFETY: contracts as documented.
     unsafe {
         with::<M>(c, "SerializedFMUStateSize", |_| {
-            let s = state_ref("SerializedFMUStateSize", state)?;
-            if size.is_null() {
-                return Err(ShellError::Null {
-                    func: "SerializedFMUStateSize",
-                    arg: "size",
-                });
-            }
-            *size = s.bytes.len();
+            state_size("SerializedFMUStateSize", state, STATE_MAGIC, size)?;
             Ok(FMI3_OK)
         })
     }
@@ -799,15 +817,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     // SAFETY: contracts as documented.
     unsafe {
         with::<M>(c, "SerializeFMUState", |_| {
-            let func = "SerializeFMUState";
-            let s = state_ref(func, state)?;
-            if size != s.bytes.len() {
-                return Err(ShellError::Size {
-                    func,
-                    what: format!("buffer is {size} bytes, the state needs {}", s.bytes.len()),
-                });
-            }
-            slice_mut(func, "serializedState", bytes, size)?.copy_from_slice(&s.bytes);
+            copy_state_out("SerializeFMUState", state, STATE_MAGIC, bytes, size)?;
             Ok(FMI3_OK)
         })
     }
@@ -828,28 +838,13 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
         with::<M>(c, "DeserializeFMUState", |comp| {
             let func = "DeserializeFMUState";
             let data = slice(func, "serializedState", bytes, size)?;
-            if state.is_null() {
-                return Err(ShellError::Null {
-                    func,
-                    arg: "FMUState",
-                });
-            }
             comp.inst
                 .check_snapshot(data)
                 .map_err(|e| ShellError::Invalid {
                     func,
                     what: e.to_string(),
                 })?;
-            let bytes = data.to_vec();
-            match state_ref(func, *state) {
-                Ok(s) => s.bytes = bytes,
-                Err(_) => {
-                    *state = Box::into_raw(Box::new(FmuState {
-                        magic: STATE_MAGIC,
-                        bytes,
-                    })) as Fmi3FmuState
-                }
-            }
+            put_state(func, state, STATE_MAGIC, data.to_vec())?;
             Ok(FMI3_OK)
         })
     }

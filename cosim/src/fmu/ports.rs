@@ -252,39 +252,17 @@ fn store_index(ty: PortType) -> usize {
     }
 }
 
-/// Builder arguments of one port; see [`PortList::add`].
-#[derive(Debug, Clone)]
-pub struct PortSpec {
-    /// Name.
-    pub name: String,
-    /// Type.
-    pub ty: PortType,
-    /// Causality.
-    pub causality: Causality,
-    /// Variability.
-    pub variability: Variability,
-    /// `initial`; `None` lets FMI's default apply (and is required for inputs).
-    pub initial: Option<Initial>,
-    /// Array length for FMI 3 arrays.
-    pub dimension: Option<usize>,
-    /// Start value.
-    pub start: Start,
-    /// Description.
-    pub description: String,
-    /// Unit (Real only).
-    pub unit: Option<&'static str>,
-    /// Direct-feedthrough input VRs (outputs only).
-    pub dependencies: Vec<u32>,
-    /// MIME type (Binary only).
-    pub mime_type: Option<&'static str>,
-}
+/// A port as declared, before [`PortList::add`] assigns its value reference (the `vr` field is
+/// overwritten there). The builder methods below start every declaration.
+pub type PortSpec = Port;
 
-impl PortSpec {
+impl Port {
     /// A discrete input with a start value.
     pub fn input(name: impl Into<String>, start: Start, description: impl Into<String>) -> Self {
         let ty = start_type(&start);
-        PortSpec {
+        Port {
             name: name.into(),
+            vr: 0,
             ty,
             causality: Causality::Input,
             variability: Variability::Discrete,
@@ -301,8 +279,9 @@ impl PortSpec {
     /// A discrete output with an exact start value and no direct feedthrough.
     pub fn output(name: impl Into<String>, start: Start, description: impl Into<String>) -> Self {
         let ty = start_type(&start);
-        PortSpec {
+        Port {
             name: name.into(),
+            vr: 0,
             ty,
             causality: Causality::Output,
             variability: Variability::Discrete,
@@ -324,8 +303,9 @@ impl PortSpec {
         description: impl Into<String>,
     ) -> Self {
         let ty = start_type(&start);
-        PortSpec {
+        Port {
             name: name.into(),
+            vr: 0,
             ty,
             causality: Causality::Parameter,
             variability,
@@ -396,8 +376,9 @@ impl PortList {
             store_len: [0; 5],
         };
         if version == FmiVersion::Fmi3 {
-            let time = PortSpec {
+            let time = Port {
                 name: "time".into(),
+                vr: 0,
                 ty: PortType::Real,
                 causality: Causality::Independent,
                 variability: Variability::Continuous,
@@ -475,20 +456,7 @@ impl PortList {
             variability: spec.variability,
         });
         self.store_len[si] += len;
-        self.ports.push(Port {
-            name: spec.name,
-            vr,
-            ty: spec.ty,
-            causality: spec.causality,
-            variability: spec.variability,
-            initial: spec.initial,
-            dimension: spec.dimension,
-            start: spec.start,
-            description: spec.description,
-            unit: spec.unit,
-            dependencies: spec.dependencies,
-            mime_type: spec.mime_type,
-        });
+        self.ports.push(Port { vr, ..spec });
         Ok(vr)
     }
 
