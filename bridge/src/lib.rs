@@ -6,5 +6,7 @@
 //! messages; no algorithm lives here.
 //!
 //! * [`rplidar`]: RPLIDAR S2 serial protocol and driver → `Scan`.
+//! * [`lcm`]: liblcm through bindgen, LCM event logs, the LCM node.
 
+pub mod lcm;
 pub mod rplidar;

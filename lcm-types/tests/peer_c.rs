@@ -7,8 +7,7 @@ mod common;
 
 use agrinav_lcm_types::lcm::{LcmType, agrinav, bot_core};
 use common::lcmtest;
-use std::io::Write;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 fn ours() -> Vec<(&'static str, &'static str, u64)> {
     macro_rules! fp {
@@ -75,31 +74,16 @@ fn pinned_fingerprints() {
 }
 
 fn reencode(c_name: &str, bytes: &[u8]) -> Vec<u8> {
-    let mut child = Command::new(common::c_driver())
-        .args(["reencode", c_name])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn driver");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(bytes)
-        .expect("write");
-    let out = child.wait_with_output().expect("wait");
-    assert!(
-        out.status.success(),
-        "{c_name}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out.stdout
+    common::run_with_stdin(
+        Command::new(common::c_driver()).args(["reencode", c_name]),
+        bytes,
+    )
 }
 
 #[test]
 fn lcm_gen_c_encodes_the_samples_exactly_as_we_do() {
-    for (c_name, ours, _) in common::samples() {
+    for (dotted, ours, _) in common::samples() {
+        let c_name = &common::c_name(dotted);
         let theirs = common::run_ok(Command::new(common::c_driver()).args(["sample", c_name]));
         assert_eq!(hex(&theirs), hex(&ours), "{c_name}: lcm-gen C vs ours");
     }
@@ -107,7 +91,8 @@ fn lcm_gen_c_encodes_the_samples_exactly_as_we_do() {
 
 #[test]
 fn lcm_gen_c_decodes_ours_and_we_decode_theirs() {
-    for (c_name, ours, redo) in common::samples() {
+    for (dotted, ours, redo) in common::samples() {
+        let c_name = &common::c_name(dotted);
         // Ours -> lcm-gen's decoder -> lcm-gen's encoder: unchanged.
         assert_eq!(
             hex(&reencode(c_name, &ours)),
