@@ -143,6 +143,8 @@ pub struct LidarPipeline {
     hull_scratch: Vec<(Real, Real, Point2)>,
     member_points: Vec<Point2>,
     inflated: Vec<InflatedObstacle>,
+    /// Obstacle records not used by the current scan, kept with their buffers for reuse.
+    spare_obstacles: Vec<Obstacle>,
     histogram: PolarHistogram,
     planner: Planner,
     outcome: LidarOutcome,
@@ -218,6 +220,7 @@ impl LidarPipeline {
             hull_scratch: Vec::new(),
             member_points: Vec::new(),
             inflated: Vec::new(),
+            spare_obstacles: Vec::new(),
             histogram: PolarHistogram::default(),
             planner: Planner::default(),
             outcome: LidarOutcome::default(),
@@ -305,7 +308,16 @@ impl LidarPipeline {
 
         // §3.2: hull, diameter, danger circle per cluster.
         let clusters = res.centres.len();
-        out.obstacles.resize_with(clusters, Obstacle::default);
+        // Obstacles beyond this scan's count go to a spare pool instead of being dropped, so a
+        // cluster count that goes down and up again reuses their member and hull buffers.
+        while out.obstacles.len() > clusters {
+            let spare = out.obstacles.pop().unwrap_or_default();
+            self.spare_obstacles.push(spare);
+        }
+        while out.obstacles.len() < clusters {
+            out.obstacles
+                .push(self.spare_obstacles.pop().unwrap_or_default());
+        }
         for (label, ob) in out.obstacles.iter_mut().enumerate() {
             ob.label = label as u32;
             ob.members.clear();
