@@ -12,9 +12,8 @@ fn unknown_key_in_a_section_is_named_with_the_keys_it_may_be() {
     assert_eq!(
         err("[safety]\nstop_distance_m = 0.3\nstop_distanse_m = 0.2\n"),
         "config: TOML parse error at line 3, column 1\n  |\n3 | stop_distanse_m = 0.2\n  | \
-         ^^^^^^^^^^^^^^^\nunknown field `stop_distanse_m`, expected one of `max_speed_mps`, \
-         `max_accel_mps2`, `max_yaw_rate_radps`, `stop_distance_m`, `scan_timeout_s`, \
-         `camera_timeout_s`\n"
+         ^^^^^^^^^^^^^^^\nunknown field `stop_distanse_m`, expected one of `max_accel_mps2`, \
+         `stop_distance_m`, `scan_timeout_s`, `camera_timeout_s`\n"
     );
 }
 
@@ -89,4 +88,24 @@ fn default_document_round_trips() {
     }
     assert!(text.contains("period_s = 0.1"), "{text}");
     assert!(text.contains("stop_distance_m = 0.2"), "{text}");
+}
+
+#[test]
+fn negative_widths_name_the_field() {
+    assert_eq!(
+        err("[control]\nrobot_width_m = -0.45\n"),
+        "config: `control.robot_width_m` must be finite and > 0, got -0.45"
+    );
+    assert_eq!(
+        err("[vision]\ntrack_width_m = -0.35\n"),
+        "config: `vision.track_width_m` must be finite and > 0, got -0.35"
+    );
+}
+
+#[test]
+fn mean_window_larger_than_the_frame_names_the_field() {
+    assert_eq!(
+        err("[vision]\nmean_window_px = 101\n[vision.camera]\nwidth_px = 160\nheight_px = 90\n"),
+        "config: `vision.mean_window_px` must fit in the 160x90 px camera frame, got 101"
+    );
 }
