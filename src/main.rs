@@ -29,7 +29,7 @@ enum Command {
     /// Talk to an RPLIDAR S2 on a serial port: device info, scans.
     Rplidar(cli::rplidar::RplidarArgs),
     /// Run the controller as a ROS 1 node (/scan + camera in, /cmd_vel out).
-    Ros(cli::ros::RosArgs),
+    Ros(Box<cli::ros::RosArgs>),
 }
 
 fn main() -> std::process::ExitCode {
@@ -50,6 +50,6 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::CalibrateLidar(a) => cli::calibrate::run(a),
         Command::Step(a) => cli::step::run(a),
         Command::Rplidar(a) => cli::rplidar::run(a),
-        Command::Ros(a) => cli::ros::run(a),
+        Command::Ros(a) => cli::ros::run(*a),
     }
 }
