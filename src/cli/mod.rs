@@ -8,3 +8,4 @@ pub mod inspect;
 pub mod inspect_image;
 pub mod rplidar;
 pub mod step;
+pub mod ros;

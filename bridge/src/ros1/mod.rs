@@ -6,6 +6,7 @@
 //! per scan, watchdog, reconnects and counters. The message types and their codec live in
 //! `agrinav-lcm-types` so that recording (MCAP `ros1` profile) and the LCM bridge share them.
 
+pub mod controller;
 pub mod convert;
 pub mod lcm_map;
 pub mod node;
