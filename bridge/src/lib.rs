@@ -6,5 +6,7 @@
 //! messages; no algorithm lives here.
 //!
 //! * [`rplidar`]: RPLIDAR S2 serial protocol and driver → `Scan`.
+//! * [`record`]: MCAP recording (ros1 profile, chunked, zstd).
 
+pub mod record;
 pub mod rplidar;

@@ -3,8 +3,10 @@
 //! `info` prints the device, its health and scan modes; `scan` streams scans (rplidar_ros
 //! conventions) as text or JSON lines.
 
+use agrinav_bridge::record::{McapRecorder, RecorderOptions};
 use agrinav_bridge::rplidar::{DriverOptions, ModeChoice, Resync, Rplidar, S2_BAUD};
 use agrinav_controller::lidar::Scan;
+use agrinav_lcm_types::ros1::LaserScan;
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::time::Duration;
@@ -60,6 +62,16 @@ struct ScanArgs {
     /// `{"nodes": [[angle_z_q14, dist_mm_q2, quality, flag], ...]}` in arrival order.
     #[arg(long, conflicts_with = "json")]
     nodes: bool,
+    /// Record every scan as sensor_msgs/LaserScan on /scan into this MCAP file (ros1 profile,
+    /// zstd chunks; a crash loses at most the last chunk).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<std::path::PathBuf>,
+    /// Close (and flush) a recording chunk after this many KiB of messages (or 1 s).
+    #[arg(long, default_value_t = 1024)]
+    record_chunk_kib: u64,
+    /// frame_id of recorded scans (rplidar_s2.launch uses `laser`).
+    #[arg(long, default_value = "laser")]
+    frame_id: String,
     /// Scan mode by name or id (default: the device's typical mode, DenseBoost on an S2).
     #[arg(long)]
     mode: Option<String>,
@@ -208,6 +220,18 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
         m.max_distance_m(),
         st.params().compensated_count()
     );
+    let mut recorder = match &a.record {
+        Some(path) => {
+            let opts = RecorderOptions {
+                chunk_bytes: a.record_chunk_kib.max(1) * 1024,
+                ..RecorderOptions::default()
+            };
+            let mut r = McapRecorder::create(path, opts)?;
+            let ch = r.channel::<LaserScan>("/scan")?;
+            Some((r, ch))
+        }
+        None => None,
+    };
     let mut scan = Scan::default();
     let mut out = std::io::stdout().lock();
     let mut n = 0u64;
@@ -236,6 +260,11 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
         st.next_scan(&mut scan)
             .with_context(|| format!("after {n} scan(s), {:?}", st.stats()))?;
         n += 1;
+        if let Some((r, ch)) = recorder.as_mut() {
+            let msg = st.laserscan_msg(&scan, (n - 1) as u32, &a.frame_id);
+            let t_ns = (scan.stamp_us.max(0) as u64) * 1000;
+            r.write(*ch, t_ns, t_ns, &msg).context("recording")?;
+        }
         if a.json {
             let v = serde_json::json!({
                 "stamp_us": scan.stamp_us,
@@ -270,6 +299,11 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
     }
     let stats = st.stats();
     st.stop()?;
+    if let Some((r, _)) = recorder {
+        let m = r.messages();
+        r.finish().context("finishing the recording")?;
+        eprintln!("agrinav: recorded {m} scans");
+    }
     eprintln!(
         "agrinav: {n} scans; {} bytes, {} checksum errors, {} bytes skipped, {} restarts",
         stats.bytes, stats.checksum_errors, stats.bytes_skipped, stats.restarts

@@ -13,6 +13,7 @@ use super::protocol::{
 };
 use super::stream::{Format, Resync, Stats, StreamDecoder};
 use agrinav_controller::lidar::Scan;
+use agrinav_lcm_types::ros1;
 use std::io::{self, Read, Write};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use thiserror::Error;
@@ -471,6 +472,7 @@ pub struct ScanStream {
     decoder: StreamDecoder,
     builder: LaserScanBuilder,
     rotation_start_us: i64,
+    last_scan_time_s: f32,
 }
 
 fn now_us() -> i64 {
@@ -497,6 +499,7 @@ impl ScanStream {
             decoder,
             builder: LaserScanBuilder::new(params),
             rotation_start_us: now_us(),
+            last_scan_time_s: 0.0,
         }
     }
 
@@ -569,7 +572,22 @@ impl ScanStream {
 
     fn finish(&mut self) -> i64 {
         self.decoder.take_rotation();
-        std::mem::replace(&mut self.rotation_start_us, now_us())
+        let now = now_us();
+        let stamp = std::mem::replace(&mut self.rotation_start_us, now);
+        self.last_scan_time_s = (now - stamp) as f32 / 1e6;
+        stamp
+    }
+
+    /// Wall time of the last rotation (from its start to its completion), s: rplidar_ros's
+    /// `scan_time`.
+    pub fn last_scan_time_s(&self) -> f32 {
+        self.last_scan_time_s
+    }
+
+    /// The `sensor_msgs/LaserScan` rplidar_ros would publish for `scan`, the last scan read.
+    pub fn laserscan_msg(&self, scan: &Scan, seq: u32, frame_id: &str) -> ros1::LaserScan {
+        self.builder
+            .to_ros1(scan, seq, frame_id, self.last_scan_time_s)
     }
 
     /// Stops scanning (STOP) and returns the idle driver.

@@ -14,6 +14,7 @@
 
 use super::node::Node;
 use agrinav_controller::lidar::Scan;
+use agrinav_lcm_types::ros1;
 use std::f64::consts::PI;
 use thiserror::Error;
 
@@ -77,6 +78,8 @@ impl LaserScanParams {
 #[derive(Debug, Clone)]
 pub struct LaserScanBuilder {
     params: LaserScanParams,
+    /// `angle_max` of the last published scan (a `Scan` carries only min and increment).
+    last_angle_max: f32,
     work: Vec<Node>,
     bins: Vec<Node>,
 }
@@ -86,6 +89,7 @@ impl LaserScanBuilder {
     pub fn new(params: LaserScanParams) -> Self {
         LaserScanBuilder {
             params,
+            last_angle_max: 0.0,
             work: Vec::new(),
             bins: Vec::new(),
         }
@@ -94,6 +98,39 @@ impl LaserScanBuilder {
     /// The parameters.
     pub fn params(&self) -> &LaserScanParams {
         &self.params
+    }
+
+    /// The `sensor_msgs/LaserScan` rplidar_ros publishes for `scan` (the last scan this builder
+    /// built): `angle_max` as it computed it, `scan_time` the rotation's wall time and
+    /// `time_increment = scan_time / (N − 1)`.
+    pub fn to_ros1(
+        &self,
+        scan: &Scan,
+        seq: u32,
+        frame_id: &str,
+        scan_time_s: f32,
+    ) -> ros1::LaserScan {
+        let n = scan.ranges_m.len().max(2);
+        let stamp_us = scan.stamp_us.max(0) as u64;
+        ros1::LaserScan {
+            header: ros1::Header {
+                seq,
+                stamp: ros1::Time {
+                    secs: (stamp_us / 1_000_000) as u32,
+                    nsecs: (stamp_us % 1_000_000 * 1000) as u32,
+                },
+                frame_id: frame_id.to_string(),
+            },
+            angle_min: scan.angle_min_rad as f32,
+            angle_max: self.last_angle_max,
+            angle_increment: scan.angle_increment_rad as f32,
+            time_increment: (f64::from(scan_time_s) / (n as f64 - 1.0)) as f32,
+            scan_time: scan_time_s,
+            range_min: scan.range_min_m,
+            range_max: scan.range_max_m,
+            ranges: scan.ranges_m.clone(),
+            intensities: scan.intensities.clone(),
+        }
     }
 
     /// Fills `out` from one rotation (nodes in arrival order), with `stamp_us` as its stamp.
@@ -111,7 +148,8 @@ impl LaserScanBuilder {
         let p = self.params;
         if !ascend_scan_data(&mut self.work) {
             // All invalid: rplidar_ros publishes the nodes as they are over 0..359°.
-            publish(&self.work, deg2rad(0.0), deg2rad(359.0), &p, stamp_us, out);
+            self.last_angle_max =
+                publish(&self.work, deg2rad(0.0), deg2rad(359.0), &p, stamp_us, out);
             return Ok(());
         }
         if p.angle_compensate {
@@ -132,7 +170,8 @@ impl LaserScanBuilder {
                     j += 1;
                 }
             }
-            publish(&self.bins, deg2rad(0.0), deg2rad(360.0), &p, stamp_us, out);
+            self.last_angle_max =
+                publish(&self.bins, deg2rad(0.0), deg2rad(360.0), &p, stamp_us, out);
         } else {
             let first = self.work.iter().position(|n| n.dist_mm_q2 != 0);
             let last = self.work.iter().rposition(|n| n.dist_mm_q2 != 0);
@@ -144,7 +183,7 @@ impl LaserScanBuilder {
             }
             let amin = deg2rad(self.work[a].angle_deg());
             let amax = deg2rad(self.work[b].angle_deg());
-            publish(&self.work[a..=b], amin, amax, &p, stamp_us, out);
+            self.last_angle_max = publish(&self.work[a..=b], amin, amax, &p, stamp_us, out);
         }
         Ok(())
     }
@@ -196,7 +235,8 @@ fn ascend_scan_data(nodes: &mut [Node]) -> bool {
     true
 }
 
-/// rplidar_ros's `publish_scan` (`inverted` and `range_max` from the parameters).
+/// rplidar_ros's `publish_scan` (`inverted` and `range_max` from the parameters); returns the
+/// message's `angle_max`.
 fn publish(
     nodes: &[Node],
     angle_min: f32,
@@ -204,7 +244,7 @@ fn publish(
     p: &LaserScanParams,
     stamp_us: i64,
     out: &mut Scan,
-) {
+) -> f32 {
     let n = nodes.len();
     let reversed = angle_max > angle_min;
     let (amin, amax) = if reversed {
@@ -236,6 +276,7 @@ fn publish(
         out.ranges_m[k] = r;
         out.intensities[k] = f32::from(node.quality >> 2);
     }
+    amax
 }
 
 #[cfg(test)]
