@@ -20,6 +20,12 @@ struct Args {
 enum Command {
     /// Print or check the controller configuration.
     Config(cli::config::ConfigArgs),
+    /// Run one controller stage on a file and print what it computed (JSON).
+    Inspect(cli::inspect::InspectArgs),
+    /// Estimate the LiDAR pose on the robot from calibration targets (Eq. 4).
+    CalibrateLidar(cli::calibrate::CalibrateArgs),
+    /// Replay a step recording through the controller and print its outputs.
+    Step(cli::step::StepArgs),
     /// Talk to an RPLIDAR S2 on a serial port: device info, scans.
     Rplidar(cli::rplidar::RplidarArgs),
 }
@@ -38,6 +44,9 @@ fn main() -> std::process::ExitCode {
 fn run(args: Args) -> Result<std::process::ExitCode> {
     match args.command {
         Command::Config(a) => cli::config::run(a),
+        Command::Inspect(a) => cli::inspect::run(a),
+        Command::CalibrateLidar(a) => cli::calibrate::run(a),
+        Command::Step(a) => cli::step::run(a),
         Command::Rplidar(a) => cli::rplidar::run(a),
     }
 }

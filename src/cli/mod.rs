@@ -1,5 +1,9 @@
 //! One module per subcommand; each parses its own arguments and calls the libraries.
 
+pub mod calibrate;
 pub mod common;
 pub mod config;
+pub mod inspect;
+pub mod inspect_image;
 pub mod rplidar;
+pub mod step;
