@@ -3,10 +3,13 @@
 //! `info` prints the device, its health and scan modes; `scan` streams scans (rplidar_ros
 //! conventions) as text or JSON lines.
 
-use agrinav_bridge::record::{McapRecorder, RecorderOptions};
+use super::common::load_config;
+use agrinav_bridge::record::RecorderOptions;
+use agrinav_bridge::record::run::RunRecorder;
 use agrinav_bridge::rplidar::{DriverOptions, ModeChoice, Resync, Rplidar, S2_BAUD};
 use agrinav_controller::lidar::Scan;
-use agrinav_lcm_types::ros1::LaserScan;
+use agrinav_controller::step::recording::RecordedStep;
+use agrinav_controller::step::{Controller, Outputs};
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::time::Duration;
@@ -69,6 +72,16 @@ struct ScanArgs {
     /// Close (and flush) a recording chunk after this many KiB of messages (or 1 s).
     #[arg(long, default_value_t = 1024)]
     record_chunk_kib: u64,
+    /// Run the controller on every scan (one step per scan) and record its inputs and outputs
+    /// too (with --record), for `agrinav replay`.
+    #[arg(long)]
+    control: bool,
+    /// Controller configuration for --control.
+    #[arg(long, requires = "control")]
+    config: Option<std::path::PathBuf>,
+    /// Override a controller configuration key (repeatable), e.g. `--set safety.scan_timeout_s=1`.
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "control")]
+    set: Vec<String>,
     /// frame_id of recorded scans (rplidar_s2.launch uses `laser`).
     #[arg(long, default_value = "laser")]
     frame_id: String,
@@ -226,11 +239,15 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
                 chunk_bytes: a.record_chunk_kib.max(1) * 1024,
                 ..RecorderOptions::default()
             };
-            let mut r = McapRecorder::create(path, opts)?;
-            let ch = r.channel::<LaserScan>("/scan")?;
-            Some((r, ch))
+            Some(RunRecorder::create(path, opts)?)
         }
         None => None,
+    };
+    let mut controller = if a.control {
+        let cfg = load_config(a.config.as_deref(), &a.set)?;
+        Some((Controller::new(cfg)?, Outputs::default()))
+    } else {
+        None
     };
     let mut scan = Scan::default();
     let mut out = std::io::stdout().lock();
@@ -260,10 +277,22 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
         st.next_scan(&mut scan)
             .with_context(|| format!("after {n} scan(s), {:?}", st.stats()))?;
         n += 1;
-        if let Some((r, ch)) = recorder.as_mut() {
+        if let Some(r) = recorder.as_mut() {
             let msg = st.laserscan_msg(&scan, (n - 1) as u32, &a.frame_id);
-            let t_ns = (scan.stamp_us.max(0) as u64) * 1000;
-            r.write(*ch, t_ns, t_ns, &msg).context("recording")?;
+            r.scan(&msg, scan.stamp_us).context("recording")?;
+        }
+        if let Some((ctl, outputs)) = controller.as_mut() {
+            // One step per scan, at the scan's stamp: the LiDAR-only robot of §3.
+            let step = RecordedStep {
+                time_us: scan.stamp_us,
+                scan: Some((scan.clone(), None)),
+                frame: None,
+                odometry: None,
+            };
+            ctl.step_into(&step.inputs(), outputs);
+            if let Some(r) = recorder.as_mut() {
+                r.step(&step, outputs).context("recording")?;
+            }
         }
         if a.json {
             let v = serde_json::json!({
@@ -299,10 +328,10 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
     }
     let stats = st.stats();
     st.stop()?;
-    if let Some((r, _)) = recorder {
-        let m = r.messages();
+    if let Some(r) = recorder {
+        let steps = r.steps();
         r.finish().context("finishing the recording")?;
-        eprintln!("agrinav: recorded {m} scans");
+        eprintln!("agrinav: recorded {n} scans and {steps} controller steps");
     }
     eprintln!(
         "agrinav: {n} scans; {} bytes, {} checksum errors, {} bytes skipped, {} restarts",

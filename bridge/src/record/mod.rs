@@ -11,6 +11,8 @@
 //! message encoding `ros1`, payloads are the ROS 1 serialisation of
 //! [`agrinav_lcm_types::ros1`] types.
 
+pub mod run;
+
 use agrinav_lcm_types::ros1::{EncodeError, Ros1Message};
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -118,6 +120,55 @@ impl McapRecorder {
         Ok(Channel(id))
     }
 
+    /// Adds (or finds) a channel of non-ROS messages: `message_encoding` names the payload
+    /// format, `schema` is `(name, encoding, data)` or `None` for schemaless channels.
+    pub fn raw_channel(
+        &mut self,
+        topic: &str,
+        message_encoding: &str,
+        schema: Option<(&str, &str, &[u8])>,
+    ) -> Result<Channel, RecordError> {
+        let w = self.writer();
+        let schema_id = match schema {
+            Some((name, enc, data)) => w.add_schema(name, enc, data)?,
+            None => 0,
+        };
+        let id = w.add_channel(schema_id, topic, message_encoding, &BTreeMap::new())?;
+        Ok(Channel(id))
+    }
+
+    /// Writes one already-encoded message.
+    pub fn write_raw(
+        &mut self,
+        ch: Channel,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        let seq = self.seq.entry(ch.0).or_insert(0);
+        let header = mcap::records::MessageHeader {
+            channel_id: ch.0,
+            sequence: *seq,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        *seq = seq.wrapping_add(1);
+        self.writer().write_to_known_channel(&header, data)?;
+        self.chunk_bytes += data.len() as u64;
+        self.after_write(log_time_ns)
+    }
+
+    fn after_write(&mut self, log_time_ns: u64) -> Result<(), RecordError> {
+        self.messages += 1;
+        let start = *self.chunk_start_ns.get_or_insert(log_time_ns);
+        if self.chunk_bytes >= self.opts.chunk_bytes
+            || log_time_ns.saturating_sub(start) >= self.opts.chunk_span_ns
+        {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
     /// Writes one message with its log and publish times (ns since the Unix epoch).
     pub fn write<M: Ros1Message>(
         &mut self,
@@ -141,14 +192,7 @@ impl McapRecorder {
         self.chunk_bytes += buf.len() as u64;
         self.buf = buf;
         r?;
-        self.messages += 1;
-        let start = *self.chunk_start_ns.get_or_insert(log_time_ns);
-        if self.chunk_bytes >= self.opts.chunk_bytes
-            || log_time_ns.saturating_sub(start) >= self.opts.chunk_span_ns
-        {
-            self.flush()?;
-        }
-        Ok(())
+        self.after_write(log_time_ns)
     }
 
     /// Closes the current chunk and flushes it to the file.
