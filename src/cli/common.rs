@@ -16,3 +16,21 @@ pub fn load_config(path: Option<&Path>, overrides: &[String]) -> Result<Config> 
     };
     Ok(base.with_overrides(overrides)?)
 }
+
+/// `--config FILE` and `--set KEY=VALUE` for subcommands that run the controller.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct ConfigArgs {
+    /// Controller configuration (TOML); the built-in defaults otherwise.
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
+    /// Override a configuration key (repeatable), e.g. `--set safety.scan_timeout_s=1`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ConfigArgs {
+    /// Loads the configuration these arguments name.
+    pub fn load(&self) -> Result<Config> {
+        load_config(self.config.as_deref(), &self.set)
+    }
+}

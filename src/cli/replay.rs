@@ -1,7 +1,7 @@
 //! `agrinav replay FILE.mcap`: feeds a recorded run's inputs through the controller (in order,
 //! as fast as possible) and reports every output that differs from the recorded one.
 
-use super::common::load_config;
+use super::common::ConfigArgs;
 use agrinav_bridge::record::RecorderOptions;
 use agrinav_bridge::record::run::{self, RunRecorder};
 use agrinav_controller::step::Controller;
@@ -13,12 +13,8 @@ use std::path::PathBuf;
 pub struct ReplayArgs {
     /// A run recorded with `--record` (MCAP; topics /agrinav/step and /agrinav/outputs_canonical).
     file: PathBuf,
-    /// Controller configuration (default: the built-in defaults, as the recording should say).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override a configuration key (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+    #[command(flatten)]
+    cfg: ConfigArgs,
     /// Write the replayed run (same inputs, replayed outputs) to this MCAP file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -31,7 +27,7 @@ pub struct ReplayArgs {
 pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
     let bytes = std::fs::read(&a.file).with_context(|| format!("reading {}", a.file.display()))?;
     let recorded = run::read_run(&bytes);
-    let mut controller = Controller::new(load_config(a.config.as_deref(), &a.set)?)?;
+    let mut controller = Controller::new(a.cfg.load()?)?;
     let mut writer = match &a.out {
         Some(p) => Some(RunRecorder::create(p, RecorderOptions::default())?),
         None => None,

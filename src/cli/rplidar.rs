@@ -3,7 +3,7 @@
 //! `info` prints the device, its health and scan modes; `scan` streams scans (rplidar_ros
 //! conventions) as text or JSON lines.
 
-use super::common::load_config;
+use super::common::ConfigArgs;
 use agrinav_bridge::record::RecorderOptions;
 use agrinav_bridge::record::run::RunRecorder;
 use agrinav_bridge::rplidar::{DriverOptions, ModeChoice, Resync, Rplidar, S2_BAUD};
@@ -76,12 +76,8 @@ struct ScanArgs {
     /// too (with --record), for `agrinav replay`.
     #[arg(long)]
     control: bool,
-    /// Controller configuration for --control.
-    #[arg(long, requires = "control")]
-    config: Option<std::path::PathBuf>,
-    /// Override a controller configuration key (repeatable), e.g. `--set safety.scan_timeout_s=1`.
-    #[arg(long = "set", value_name = "KEY=VALUE", requires = "control")]
-    set: Vec<String>,
+    #[command(flatten)]
+    cfg: ConfigArgs,
     /// frame_id of recorded scans (rplidar_s2.launch uses `laser`).
     #[arg(long, default_value = "laser")]
     frame_id: String,
@@ -244,7 +240,7 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
         None => None,
     };
     let mut controller = if a.control {
-        let cfg = load_config(a.config.as_deref(), &a.set)?;
+        let cfg = a.cfg.load()?;
         Some((Controller::new(cfg)?, Outputs::default()))
     } else {
         None

@@ -179,20 +179,12 @@ impl McapRecorder {
     ) -> Result<(), RecordError> {
         let mut buf = std::mem::take(&mut self.buf);
         buf.clear();
-        msg.encode_into(&mut buf)?;
-        let seq = self.seq.entry(ch.0).or_insert(0);
-        let header = mcap::records::MessageHeader {
-            channel_id: ch.0,
-            sequence: *seq,
-            log_time: log_time_ns,
-            publish_time: publish_time_ns,
+        let r = match msg.encode_into(&mut buf) {
+            Ok(()) => self.write_raw(ch, log_time_ns, publish_time_ns, &buf),
+            Err(e) => Err(e.into()),
         };
-        *seq = seq.wrapping_add(1);
-        let r = self.writer().write_to_known_channel(&header, &buf);
-        self.chunk_bytes += buf.len() as u64;
         self.buf = buf;
-        r?;
-        self.after_write(log_time_ns)
+        r
     }
 
     /// Closes the current chunk and flushes it to the file.
