@@ -8,7 +8,7 @@ import json
 import subprocess
 
 import numpy as np
-from mcap.exceptions import EndOfFile
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
@@ -73,12 +73,13 @@ def test_recorded_scans_decode_with_mcap_ros1(tmp_path):
 def test_a_killed_recording_keeps_every_closed_chunk(tmp_path):
     out = tmp_path / "killed.mcap"
     printed = []
+    errors = open(tmp_path / "stderr.txt", "w+")
     with Emulator() as port:
         # 64 KiB chunks: a chunk closes after every third scan (3560 × 8 bytes each).
         proc = subprocess.Popen(
             [str(BIN), "rplidar", "scan", "--port", port, "--json", "--record", out, "--record-chunk-kib", "64"],
             stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
+            stderr=errors,
             text=True,
         )
         try:
@@ -91,7 +92,8 @@ def test_a_killed_recording_keeps_every_closed_chunk(tmp_path):
         finally:
             if proc.poll() is None:
                 proc.kill()
-    assert len(printed) == 15
+    errors.seek(0)
+    assert len(printed) == 15, errors.read()
     # Read the damaged file record by record (no summary, an unfinished chunk at the end) and
     # decode each message with the ros1 decoder.
     recovered = []
@@ -108,8 +110,10 @@ def test_a_killed_recording_keeps_every_closed_chunk(tmp_path):
                     channel = channels[record.channel_id]
                     decode = factory.decoder_for(channel.message_encoding, schemas[channel.schema_id])
                     recovered.append(decode(record.data))
-        except EndOfFile:
-            pass  # the chunk being built when the process died
+        except McapError as e:
+            # The chunk being built when the process died: cut short (EndOfFile), or its
+            # length still the writer's placeholder (RecordLengthLimitExceeded).
+            print(f"stream ends with {type(e).__name__}")
     # Each scan is recorded before it is printed, so the 15 printed scans are in the file unless
     # they sit in the chunk being built: 64 KiB hold at most 3 scans of 3560 × 8 bytes.
     assert len(recovered) >= 15 - 3, f"recovered {len(recovered)} of {len(printed)} printed scans"
