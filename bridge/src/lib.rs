@@ -6,7 +6,9 @@
 //! messages; no algorithm lives here.
 //!
 //! * [`rplidar`]: RPLIDAR S2 serial protocol and driver → `Scan`.
-//! * [`record`]: MCAP recording (ros1 profile, chunked, zstd).
+//! * [`record`]: MCAP recording (ros1 profile, chunked, zstd) and replay.
+//! * [`lcm`]: liblcm through bindgen, LCM event logs, the LCM node.
 
+pub mod lcm;
 pub mod record;
 pub mod rplidar;

@@ -1,0 +1,10 @@
+//! Fuzzes the bot_core.image_t decoder (see `check.rs` for the property).
+#![no_main]
+
+#[path = "check.rs"]
+mod check;
+
+use agrinav_lcm_types::lcm::bot_core::image_t;
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| check::decode_roundtrip::<image_t>(data));
