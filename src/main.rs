@@ -32,6 +32,8 @@ enum Command {
     Rplidar(cli::rplidar::RplidarArgs),
     /// Run the controller as a ROS 1 node (/scan + camera in, /cmd_vel out).
     Ros(Box<cli::ros::RosArgs>),
+    /// Replay a recorded run (MCAP) through the controller and report differing outputs.
+    Replay(cli::replay::ReplayArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -54,5 +56,6 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::Step(a) => cli::step::run(a),
         Command::Rplidar(a) => cli::rplidar::run(a),
         Command::Ros(a) => cli::ros::run(*a),
+        Command::Replay(a) => cli::replay::run(a),
     }
 }

@@ -6,9 +6,11 @@
 //! messages; no algorithm lives here.
 //!
 //! * [`rplidar`]: RPLIDAR S2 serial protocol and driver → `Scan`.
+//! * [`record`]: MCAP recording (ros1 profile, chunked, zstd) and replay.
 //! * [`lcm`]: liblcm through bindgen, LCM event logs, the LCM node.
 //! * [`ros1`]: the ROS 1 node, message conversions and the ROS ↔ LCM field mapping.
 
 pub mod lcm;
 pub mod ros1;
+pub mod record;
 pub mod rplidar;

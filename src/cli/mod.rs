@@ -6,6 +6,7 @@ pub mod config;
 pub mod fmu;
 pub mod inspect;
 pub mod inspect_image;
+pub mod replay;
 pub mod rplidar;
 pub mod step;
 pub mod ros;

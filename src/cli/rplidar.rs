@@ -3,8 +3,13 @@
 //! `info` prints the device, its health and scan modes; `scan` streams scans (rplidar_ros
 //! conventions) as text or JSON lines.
 
+use super::common::ConfigArgs;
+use agrinav_bridge::record::RecorderOptions;
+use agrinav_bridge::record::run::RunRecorder;
 use agrinav_bridge::rplidar::{DriverOptions, ModeChoice, Resync, Rplidar, S2_BAUD};
 use agrinav_controller::lidar::Scan;
+use agrinav_controller::step::recording::RecordedStep;
+use agrinav_controller::step::{Controller, Outputs};
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::time::Duration;
@@ -60,6 +65,22 @@ struct ScanArgs {
     /// `{"nodes": [[angle_z_q14, dist_mm_q2, quality, flag], ...]}` in arrival order.
     #[arg(long, conflicts_with = "json")]
     nodes: bool,
+    /// Record every scan as sensor_msgs/LaserScan on /scan into this MCAP file (ros1 profile,
+    /// zstd chunks; a crash loses at most the last chunk).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<std::path::PathBuf>,
+    /// Close (and flush) a recording chunk after this many KiB of messages (or 1 s).
+    #[arg(long, default_value_t = 1024)]
+    record_chunk_kib: u64,
+    /// Run the controller on every scan (one step per scan) and record its inputs and outputs
+    /// too (with --record), for `agrinav replay`.
+    #[arg(long)]
+    control: bool,
+    #[command(flatten)]
+    cfg: ConfigArgs,
+    /// frame_id of recorded scans (rplidar_s2.launch uses `laser`).
+    #[arg(long, default_value = "laser")]
+    frame_id: String,
     /// Scan mode by name or id (default: the device's typical mode, DenseBoost on an S2).
     #[arg(long)]
     mode: Option<String>,
@@ -208,6 +229,22 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
         m.max_distance_m(),
         st.params().compensated_count()
     );
+    let mut recorder = match &a.record {
+        Some(path) => {
+            let opts = RecorderOptions {
+                chunk_bytes: a.record_chunk_kib.max(1) * 1024,
+                ..RecorderOptions::default()
+            };
+            Some(RunRecorder::create(path, opts)?)
+        }
+        None => None,
+    };
+    let mut controller = if a.control {
+        let cfg = a.cfg.load()?;
+        Some((Controller::new(cfg)?, Outputs::default()))
+    } else {
+        None
+    };
     let mut scan = Scan::default();
     let mut out = std::io::stdout().lock();
     let mut n = 0u64;
@@ -236,6 +273,23 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
         st.next_scan(&mut scan)
             .with_context(|| format!("after {n} scan(s), {:?}", st.stats()))?;
         n += 1;
+        if let Some(r) = recorder.as_mut() {
+            let msg = st.laserscan_msg(&scan, (n - 1) as u32, &a.frame_id);
+            r.scan(&msg, scan.stamp_us).context("recording")?;
+        }
+        if let Some((ctl, outputs)) = controller.as_mut() {
+            // One step per scan, at the scan's stamp: the LiDAR-only robot of §3.
+            let step = RecordedStep {
+                time_us: scan.stamp_us,
+                scan: Some((scan.clone(), None)),
+                frame: None,
+                odometry: None,
+            };
+            ctl.step_into(&step.inputs(), outputs);
+            if let Some(r) = recorder.as_mut() {
+                r.step(&step, outputs).context("recording")?;
+            }
+        }
         if a.json {
             let v = serde_json::json!({
                 "stamp_us": scan.stamp_us,
@@ -270,6 +324,11 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
     }
     let stats = st.stats();
     st.stop()?;
+    if let Some(r) = recorder {
+        let steps = r.steps();
+        r.finish().context("finishing the recording")?;
+        eprintln!("agrinav: recorded {n} scans and {steps} controller steps");
+    }
     eprintln!(
         "agrinav: {n} scans; {} bytes, {} checksum errors, {} bytes skipped, {} restarts",
         stats.bytes, stats.checksum_errors, stats.bytes_skipped, stats.restarts
