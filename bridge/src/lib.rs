@@ -11,6 +11,6 @@
 //! * [`ros1`]: the ROS 1 node, message conversions and the ROS ↔ LCM field mapping.
 
 pub mod lcm;
-pub mod ros1;
 pub mod record;
+pub mod ros1;
 pub mod rplidar;

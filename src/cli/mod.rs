@@ -7,6 +7,6 @@ pub mod fmu;
 pub mod inspect;
 pub mod inspect_image;
 pub mod replay;
+pub mod ros;
 pub mod rplidar;
 pub mod step;
-pub mod ros;
