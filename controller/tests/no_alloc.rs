@@ -80,5 +80,10 @@ fn steps_after_warm_up_do_not_allocate() {
         }
     }
     COUNTING.store(false, Ordering::Relaxed);
-    assert_eq!(ALLOCS.load(Ordering::Relaxed), 0, "allocations in {} steps", inputs.len());
+    assert_eq!(
+        ALLOCS.load(Ordering::Relaxed),
+        0,
+        "allocations in {} steps",
+        inputs.len()
+    );
 }
