@@ -43,15 +43,7 @@ fn full_steps() -> Vec<RecordedStep> {
 fn rust_step(ctrl: &mut Controller, steps: &[RecordedStep], i: usize, out: &mut Outputs) {
     let st = &steps[i % steps.len()];
     let shift = (i / steps.len()) as i64 * steps.len() as i64 * PERIOD_US;
-    let mut inputs = st.inputs();
-    inputs.time_us += shift;
-    if let Some(s) = inputs.scan.as_mut() {
-        s.scan.stamp_us += shift;
-    }
-    if let Some(f) = inputs.frame.as_mut() {
-        f.stamp_us += shift;
-    }
-    ctrl.step_into(&inputs, out);
+    ctrl.step_into(&common::shifted(st, shift), out);
 }
 
 fn c_step(h: *mut AgrinavController, steps: &[RecordedStep], i: usize, out: &mut AgrinavOutputs) {

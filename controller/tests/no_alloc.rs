@@ -56,20 +56,7 @@ fn steps_after_warm_up_do_not_allocate() {
         ctrl.step_into(&s.inputs(), &mut out);
     }
     let shift = 60_000_000;
-    let inputs: Vec<_> = steps
-        .iter()
-        .map(|s| {
-            let mut i = s.inputs();
-            i.time_us += shift;
-            if let Some(sc) = i.scan.as_mut() {
-                sc.scan.stamp_us += shift;
-            }
-            if let Some(f) = i.frame.as_mut() {
-                f.stamp_us += shift;
-            }
-            i
-        })
-        .collect();
+    let inputs: Vec<_> = steps.iter().map(|s| common::shifted(s, shift)).collect();
     COUNTING.store(true, Ordering::Relaxed);
     for (k, i) in inputs.iter().enumerate() {
         let before = ALLOCS.load(Ordering::Relaxed);

@@ -162,6 +162,19 @@ pub fn sequence(steps: usize, beams: usize, width: u32, height: u32) -> Vec<Reco
     out
 }
 
+/// The inputs of `st` with the step time and every sensor stamp moved by `shift_us`.
+pub fn shifted(st: &RecordedStep, shift_us: i64) -> agrinav_controller::step::Inputs<'_> {
+    let mut inputs = st.inputs();
+    inputs.time_us += shift_us;
+    if let Some(s) = inputs.scan.as_mut() {
+        s.scan.stamp_us += shift_us;
+    }
+    if let Some(f) = inputs.frame.as_mut() {
+        f.stamp_us += shift_us;
+    }
+    inputs
+}
+
 /// Canonical output lines of the Rust path for `steps`, replayed `repeat` times with every
 /// time shifted by the sequence's span per pass (as the C example does); only the last pass is
 /// returned when `repeat` > 1.
@@ -180,15 +193,7 @@ pub fn rust_lines(
     for pass in 0..repeat {
         let shift = pass as i64 * span;
         for st in steps {
-            let mut inputs = st.inputs();
-            inputs.time_us += shift;
-            if let Some(s) = inputs.scan.as_mut() {
-                s.scan.stamp_us += shift;
-            }
-            if let Some(f) = inputs.frame.as_mut() {
-                f.stamp_us += shift;
-            }
-            ctrl.step_into(&inputs, &mut out);
+            ctrl.step_into(&shifted(st, shift), &mut out);
             if pass + 1 == repeat {
                 out.write_canonical_line(&mut text);
             }
