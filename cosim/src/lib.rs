@@ -1,8 +1,13 @@
-//! agrinav co-simulation.
+//! agrinav co-simulation: a robot to drive before you own one.
 //!
-//! Will hold the plant (differential-drive robot, orchard world, RPLIDAR S2 and camera sensor
-//! models), the scenario files of the paper's experiments, the controller and plant exported as
-//! FMUs, and a fixed-step FMI master. It calls `agrinav-controller`'s step function exactly as the
-//! robot does; it contains no control algorithm of its own.
-//!
-//! Empty until the co-simulation issues fill it.
+//! What it holds: the plant ([`plant`]: the paper's three-wheeled differential robot, an orchard
+//! world with a guide track, the RPLIDAR S2 and camera sensor models), the paper's experiments as
+//! scenario files ([`scenario`]), the metrics the paper reports ([`metrics`]), and a seeded noise
+//! source ([`rng`]). It calls `agrinav-controller`'s step function exactly as the robot does and
+//! contains no control algorithm of its own. What it is not for: talking to real hardware (that
+//! is `agrinav-bridge`).
+
+pub mod metrics;
+pub mod plant;
+pub mod rng;
+pub mod scenario;
