@@ -1,6 +1,7 @@
 //! The plant: the robot (differential drive, Table 4 footprint), the world it drives in (guide
 //! track, ground, obstacles, orchard rows) and its sensors (RPLIDAR S2 model, camera renderer).
 
+pub mod camera;
 pub mod lidar;
 pub mod robot;
 pub mod track;

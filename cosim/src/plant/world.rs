@@ -121,7 +121,7 @@ impl Obstacle {
     /// Diameter for a cylinder, `None` for a polygon.
     pub fn diameter_m(&self) -> Option<f64> {
         match self.geometry {
-            Geometry::Ball(b) => Some(2.0 * b.radius as f64),
+            Geometry::Ball(_) => Some(2.0 * self.bounding_radius_m),
             Geometry::Polygon(_) => None,
         }
     }
