@@ -9,5 +9,6 @@
 
 pub mod metrics;
 pub mod plant;
+pub mod report;
 pub mod rng;
 pub mod scenario;

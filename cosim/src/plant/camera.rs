@@ -1,9 +1,31 @@
-//! Camera sensor settings and (once the controller's camera model lands) the renderer.
+//! Camera sensor: settings and a renderer of the ground the robot's camera sees — soil with a
+//! texture, the coloured guide track, obstacle and trunk footprints, canopy shadows, a global
+//! lighting gain (a gain of 4 or more saturates the frame: "blinding" light) and seeded noise.
+//!
+//! Geometry comes from the controller's own [`CameraModel`] (the paper's intrinsics and
+//! distortion, Eq. 6–8, scaled to the frame, and the mounting of `[vision.camera]`), so the
+//! renderer and the vision pipeline share one implementation of the camera.
+//!
+//! Cheap by construction: a ground-plane camera with pitch only maps each row of the
+//! *undistorted* image to a straight line on the ground along which the ground point is affine
+//! in the column. So each row is rendered from two ground points: the track band (edge
+//! rectangles and joint discs), footprints and shadows become column intervals, solved in closed
+//! form. A precomputed nearest-neighbour map then applies the lens distortion. Everything is
+//! precomputed at construction; a frame allocates nothing.
+//!
+//! Departures: obstacles and trunks are drawn as their ground footprints, not as upright
+//! solids (the vision pipeline only looks for the track on the ground); there is no sky
+//! (rows at or above the horizon are flat grey).
 
+use super::robot::Pose2;
+use super::world::{ObstacleKind, World};
+use crate::rng::{NoiseRng, stream};
+use agrinav_controller::math::Point2;
+use agrinav_controller::vision::{CameraModel, FrameView, PixelFormat};
 use serde::{Deserialize, Serialize};
 
-/// Camera settings (a scenario's `[camera]` table). Intrinsics and distortion are the paper's
-/// (Eq. 6–8) scaled to `width_px` × `height_px`; the mount is ours (the paper does not give it).
+/// Camera settings (a scenario's `[camera]` table). Intrinsics, distortion and mounting come
+/// from the controller's `[vision.camera]`, scaled to `width_px` × `height_px`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CameraParams {
@@ -15,12 +37,6 @@ pub struct CameraParams {
     pub height_px: u32,
     /// Frames per second (Hz).
     pub rate_hz: f64,
-    /// Camera position forward of the axle centre (m).
-    pub mount_x_m: f64,
-    /// Camera height above the ground (m).
-    pub height_m: f64,
-    /// Downward pitch of the optical axis (degrees, 0 = horizontal).
-    pub pitch_deg: f64,
     /// Standard deviation of the per-pixel noise (8-bit levels).
     pub noise_sigma: f64,
 }
@@ -32,9 +48,6 @@ impl Default for CameraParams {
             width_px: 640,
             height_px: 480,
             rate_hz: 10.0,
-            mount_x_m: 0.15,
-            height_m: 0.55,
-            pitch_deg: 40.0,
             noise_sigma: 3.0,
         }
     }
@@ -50,44 +63,353 @@ impl CameraParams {
             })
         };
         if !(8..=8192).contains(&self.width_px) {
-            return bad(
-                "width_px",
-                format!("must be in [8, 8192], got {}", self.width_px),
-            );
+            return bad("width_px", format!("must be in [8, 8192], got {}", self.width_px));
         }
         if !(8..=8192).contains(&self.height_px) {
-            return bad(
-                "height_px",
-                format!("must be in [8, 8192], got {}", self.height_px),
-            );
+            return bad("height_px", format!("must be in [8, 8192], got {}", self.height_px));
         }
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 1000.0) {
-            return bad(
-                "rate_hz",
-                format!("must be in (0, 1000], got {}", self.rate_hz),
-            );
+            return bad("rate_hz", format!("must be in (0, 1000], got {}", self.rate_hz));
         }
-        if !(self.height_m.is_finite() && self.height_m > 0.0) {
-            return bad(
-                "height_m",
-                format!("must be finite and > 0, got {}", self.height_m),
-            );
-        }
-        if !(self.pitch_deg.is_finite() && self.pitch_deg > 0.0 && self.pitch_deg < 90.0) {
-            return bad(
-                "pitch_deg",
-                format!("must be in (0, 90), got {}", self.pitch_deg),
-            );
-        }
-        if !self.mount_x_m.is_finite() {
-            return bad("mount_x_m", "must be finite".into());
-        }
-        if !(self.noise_sigma.is_finite() && self.noise_sigma >= 0.0) {
-            return bad(
-                "noise_sigma",
-                format!("must be finite and >= 0, got {}", self.noise_sigma),
-            );
+        if !(self.noise_sigma.is_finite() && (0.0..=100.0).contains(&self.noise_sigma)) {
+            return bad("noise_sigma", format!("must be in [0, 100], got {}", self.noise_sigma));
         }
         Ok(())
+    }
+}
+
+/// Colour of rows that do not see the ground.
+const HORIZON_RGB: [u8; 3] = [170, 175, 180];
+/// Colour of obstacle footprints (the paper's grey tubes).
+const OBSTACLE_RGB: [u8; 3] = [70, 70, 75];
+/// Colour of trunk footprints.
+const TRUNK_RGB: [u8; 3] = [60, 45, 30];
+/// Marker for output pixels the lens map sends nowhere.
+const NO_SOURCE: u32 = u32::MAX;
+
+/// Ground line of one undistorted row: robot-frame ground point at the first column and its
+/// change per column.
+#[derive(Debug, Clone, Copy)]
+struct RowGeom {
+    p0: [f64; 2],
+    du: [f64; 2],
+}
+
+/// Pixel classes of a rendered row.
+#[derive(Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+enum Class {
+    Ground = 0,
+    Track = 1,
+    Obstacle = 2,
+    Trunk = 3,
+}
+
+/// The camera renderer, sized once for one camera model.
+#[derive(Debug, Clone)]
+pub struct CameraRenderer {
+    model: CameraModel,
+    noise_sigma: f64,
+    /// Undistorted virtual image: origin (pixel coordinates of its (0, 0)) and size.
+    virt_u0: i64,
+    virt_v0: i64,
+    virt_w: usize,
+    virt_h: usize,
+    rows: Vec<Option<RowGeom>>,
+    /// For each output pixel, the index of its source pixel in the virtual image.
+    remap: Vec<u32>,
+    virt: Vec<u8>,
+    class_row: Vec<u8>,
+    shade_row: Vec<f32>,
+    /// Noise offset for a sum of four random bytes (Irwin–Hall ≈ normal).
+    noise_lut: Vec<i16>,
+    rng: NoiseRng,
+    frame: Vec<u8>,
+}
+
+/// Column interval `[lo, hi]` (real) where `c0 + u·c1` lies in `[lo_v, hi_v]`.
+fn affine_interval(c0: f64, c1: f64, lo_v: f64, hi_v: f64) -> Option<(f64, f64)> {
+    if c1.abs() < 1e-15 {
+        return (c0 >= lo_v && c0 <= hi_v).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let (a, b) = ((lo_v - c0) / c1, (hi_v - c0) / c1);
+    Some(if a <= b { (a, b) } else { (b, a) })
+}
+
+/// Column interval where `|a + u·b − c| ≤ r` (a disc on the row's ground line).
+fn disc_interval(a: [f64; 2], b: [f64; 2], c: [f64; 2], r: f64) -> Option<(f64, f64)> {
+    let d = [a[0] - c[0], a[1] - c[1]];
+    let qa = b[0] * b[0] + b[1] * b[1];
+    let qb = 2.0 * (d[0] * b[0] + d[1] * b[1]);
+    let qc = d[0] * d[0] + d[1] * d[1] - r * r;
+    if qa < 1e-18 {
+        return (qc <= 0.0).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let disc = qb * qb - 4.0 * qa * qc;
+    if disc < 0.0 {
+        return None;
+    }
+    let s = disc.sqrt();
+    Some(((-qb - s) / (2.0 * qa), (-qb + s) / (2.0 * qa)))
+}
+
+/// Integer columns `[first, last)` of a real interval clipped to `[0, width)`.
+fn columns(iv: (f64, f64), width: usize) -> (usize, usize) {
+    let lo = iv.0.max(0.0).ceil();
+    let hi = (iv.1.min(width as f64 - 1.0)).floor();
+    if hi < lo {
+        (0, 0)
+    } else {
+        (lo as usize, hi as usize + 1)
+    }
+}
+
+/// A fixed pseudo-random value in [0, 1) for a texture cell (the texture is part of the world,
+/// the same in every frame: a hash, not the noise stream).
+fn cell_hash(ix: i64, iy: i64) -> f32 {
+    let mut h = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    h ^= h >> 29;
+    h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h ^= h >> 32;
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+impl CameraRenderer {
+    /// A renderer for `model` (already scaled to the frame size), with per-pixel noise of
+    /// `noise_sigma` levels drawn from the camera stream of `seed`.
+    pub fn new(model: CameraModel, noise_sigma: f64, seed: u64) -> Self {
+        let (w, h) = (model.width_px as usize, model.height_px as usize);
+        let und = model.undistorted();
+        // Where each output pixel's ray lands in the undistorted image.
+        let mut src = Vec::with_capacity(w * h);
+        let (mut umin, mut umax, mut vmin, mut vmax) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
+        let margin = (w.max(h) / 2) as i64;
+        for v in 0..h {
+            for u in 0..w {
+                let s = model
+                    .pixel_to_normalized(u as f64, v as f64)
+                    .map(|(x, y)| und.normalized_to_pixel(x, y))
+                    .filter(|(uu, vv)| uu.is_finite() && vv.is_finite())
+                    .map(|(uu, vv)| (uu.round() as i64, vv.round() as i64))
+                    .filter(|(uu, vv)| {
+                        *uu >= -margin
+                            && *uu < w as i64 + margin
+                            && *vv >= -margin
+                            && *vv < h as i64 + margin
+                    });
+                if let Some((uu, vv)) = s {
+                    umin = umin.min(uu);
+                    umax = umax.max(uu);
+                    vmin = vmin.min(vv);
+                    vmax = vmax.max(vv);
+                }
+                src.push(s);
+            }
+        }
+        if umin > umax {
+            (umin, umax, vmin, vmax) = (0, 0, 0, 0);
+        }
+        let (virt_w, virt_h) = ((umax - umin + 1) as usize, (vmax - vmin + 1) as usize);
+        let remap = src
+            .iter()
+            .map(|s| match s {
+                Some((uu, vv)) => ((vv - vmin) as usize * virt_w + (uu - umin) as usize) as u32,
+                None => NO_SOURCE,
+            })
+            .collect();
+        // The ground line of each virtual row, from two columns far apart (exactly affine).
+        let span = (virt_w.max(2) - 1) as f64;
+        let rows = (0..virt_h)
+            .map(|r| {
+                let v = (vmin + r as i64) as f64;
+                let a = und.pixel_to_ground(umin as f64, v)?;
+                let b = und.pixel_to_ground(umin as f64 + span, v)?;
+                Some(RowGeom {
+                    p0: [a.x, a.y],
+                    du: [(b.x - a.x) / span, (b.y - a.y) / span],
+                })
+            })
+            .collect();
+        // Sum of four uniform bytes: mean 510, σ = sqrt(4·(256² − 1)/12) ≈ 147.8.
+        let sd = (4.0 * (256.0f64 * 256.0 - 1.0) / 12.0).sqrt();
+        let noise_lut = (0..=1020)
+            .map(|s| ((s as f64 - 510.0) / sd * noise_sigma).round() as i16)
+            .collect();
+        CameraRenderer {
+            model,
+            noise_sigma,
+            virt_u0: umin,
+            virt_v0: vmin,
+            virt_w,
+            virt_h,
+            rows,
+            remap,
+            virt: vec![0; virt_w * virt_h * 3],
+            class_row: vec![0; virt_w],
+            shade_row: vec![1.0; virt_w],
+            noise_lut,
+            rng: NoiseRng::new(seed, stream::CAMERA),
+            frame: vec![0; w * h * 3],
+        }
+    }
+
+    /// The camera model frames are rendered with.
+    pub fn model(&self) -> &CameraModel {
+        &self.model
+    }
+
+    /// Origin of the undistorted virtual image in pixel coordinates (diagnostics).
+    pub fn virtual_origin_px(&self) -> (i64, i64) {
+        (self.virt_u0, self.virt_v0)
+    }
+
+    /// The last rendered frame (RGB8, tightly packed).
+    pub fn frame_bytes(&self) -> &[u8] {
+        &self.frame
+    }
+
+    /// A view of the last rendered frame stamped `stamp_us`.
+    pub fn frame_view(&self, stamp_us: i64) -> FrameView<'_> {
+        FrameView {
+            stamp_us,
+            width: self.model.width_px,
+            height: self.model.height_px,
+            stride_bytes: self.model.width_px as usize * 3,
+            format: PixelFormat::Rgb8,
+            data: &self.frame,
+        }
+    }
+
+    /// Renders what the camera sees from a robot at `robot` in `world` with a lighting `gain`
+    /// (1 = nominal) into the internal frame buffer.
+    pub fn render(&mut self, world: &World, robot: Pose2, gain: f64) {
+        let (s, c) = robot.heading_rad.sin_cos();
+        let to_world = |p: [f64; 2]| [robot.x_m + c * p[0] - s * p[1], robot.y_m + s * p[0] + c * p[1]];
+        let rot = |d: [f64; 2]| [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+        let w = self.virt_w;
+        let track = &world.track;
+        let half = 0.5 * track.width_m;
+        let pts = track.points();
+        let ground = world.ground;
+        let cell = ground.texture_cell_m.max(1e-6);
+        let contrast = ground.texture_contrast as f32;
+        let gain = gain.max(0.0) as f32;
+        for r in 0..self.virt_h {
+            let out = &mut self.virt[r * w * 3..(r + 1) * w * 3];
+            let Some(geom) = self.rows[r] else {
+                for px in out.chunks_exact_mut(3) {
+                    px.copy_from_slice(&HORIZON_RGB.map(|v| (v as f32 * gain).min(255.0) as u8));
+                }
+                continue;
+            };
+            let a = to_world(geom.p0);
+            let b = rot(geom.du);
+            let e = [a[0] + b[0] * (w - 1) as f64, a[1] + b[1] * (w - 1) as f64];
+            let (bx0, bx1) = (a[0].min(e[0]), a[0].max(e[0]));
+            let (by0, by1) = (a[1].min(e[1]), a[1].max(e[1]));
+            let near = |p: [f64; 2], q: [f64; 2], pad: f64| {
+                p[0].max(q[0]) >= bx0 - pad
+                    && p[0].min(q[0]) <= bx1 + pad
+                    && p[1].max(q[1]) >= by0 - pad
+                    && p[1].min(q[1]) <= by1 + pad
+            };
+            self.class_row.fill(Class::Ground as u8);
+            self.shade_row.fill(1.0);
+            // Track band: one rectangle per edge, one disc per joint.
+            for k in 0..pts.len() - 1 {
+                let (p, q) = (pts[k], pts[k + 1]);
+                if !near(p, q, half) {
+                    continue;
+                }
+                let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                let len = dx.hypot(dy);
+                let (tx, ty) = (dx / len, dy / len);
+                let (ax, ay) = (a[0] - p[0], a[1] - p[1]);
+                let along = affine_interval(ax * tx + ay * ty, b[0] * tx + b[1] * ty, 0.0, len);
+                let across = affine_interval(-ax * ty + ay * tx, -b[0] * ty + b[1] * tx, -half, half);
+                if let (Some(i1), Some(i2)) = (along, across) {
+                    let (lo, hi) = columns((i1.0.max(i2.0), i1.1.min(i2.1)), w);
+                    self.class_row[lo..hi].fill(Class::Track as u8);
+                }
+                if k > 0
+                    && let Some(iv) = disc_interval(a, b, p, half)
+                {
+                    let (lo, hi) = columns(iv, w);
+                    self.class_row[lo..hi].fill(Class::Track as u8);
+                }
+            }
+            for o in &world.obstacles {
+                let Some(d) = o.diameter_m() else { continue };
+                if !near(o.center, o.center, 0.5 * d) {
+                    continue;
+                }
+                if let Some(iv) = disc_interval(a, b, o.center, 0.5 * d) {
+                    let (lo, hi) = columns(iv, w);
+                    let cls = if o.kind == ObstacleKind::Trunk { Class::Trunk } else { Class::Obstacle };
+                    self.class_row[lo..hi].fill(cls as u8);
+                }
+            }
+            for sh in &world.shadows {
+                if !near(sh.center, sh.center, sh.radius_m) {
+                    continue;
+                }
+                if let Some(iv) = disc_interval(a, b, sh.center, sh.radius_m) {
+                    let (lo, hi) = columns(iv, w);
+                    for v in &mut self.shade_row[lo..hi] {
+                        *v *= sh.brightness as f32;
+                    }
+                }
+            }
+            let (inv_cell, a0, a1, b0, b1) = (1.0 / cell, a[0], a[1], b[0], b[1]);
+            for (u, px) in out.chunks_exact_mut(3).enumerate() {
+                let wx = a0 + u as f64 * b0;
+                let wy = a1 + u as f64 * b1;
+                let tex = cell_hash((wx * inv_cell).floor() as i64, (wy * inv_cell).floor() as i64);
+                let base = match self.class_row[u] {
+                    x if x == Class::Track as u8 => track.rgb,
+                    x if x == Class::Obstacle as u8 => OBSTACLE_RGB,
+                    x if x == Class::Trunk as u8 => TRUNK_RGB,
+                    _ => ground.rgb,
+                };
+                // Tape is smoother than soil: half the texture.
+                let k = if self.class_row[u] == Class::Track as u8 { 0.5 } else { 1.0 };
+                let f = (1.0 + k * contrast * (2.0 * tex - 1.0)) * self.shade_row[u] * gain;
+                px[0] = (base[0] as f32 * f).clamp(0.0, 255.0) as u8;
+                px[1] = (base[1] as f32 * f).clamp(0.0, 255.0) as u8;
+                px[2] = (base[2] as f32 * f).clamp(0.0, 255.0) as u8;
+            }
+        }
+        // Lens distortion (nearest neighbour) and noise.
+        let noisy = self.noise_sigma > 0.0;
+        let mut bits = 0u64;
+        let mut left = 0u32;
+        for (i, px) in self.frame.chunks_exact_mut(3).enumerate() {
+            let src = self.remap[i];
+            let rgb = if src == NO_SOURCE {
+                [0, 0, 0]
+            } else {
+                let j = src as usize * 3;
+                [self.virt[j], self.virt[j + 1], self.virt[j + 2]]
+            };
+            for ch in 0..3 {
+                let mut v = rgb[ch] as i32;
+                if noisy {
+                    if left == 0 {
+                        bits = self.rng.next_u64();
+                        left = 2;
+                    }
+                    let s = (bits & 0xFF) + ((bits >> 8) & 0xFF) + ((bits >> 16) & 0xFF) + ((bits >> 24) & 0xFF);
+                    bits >>= 32;
+                    left -= 1;
+                    v += self.noise_lut[s as usize] as i32;
+                }
+                px[ch] = v.clamp(0, 255) as u8;
+            }
+        }
+    }
+
+    /// The robot-frame ground point seen at output pixel (u, v), through the same model.
+    pub fn pixel_to_ground(&self, u: f64, v: f64) -> Option<Point2> {
+        self.model.pixel_to_ground(u, v)
     }
 }
