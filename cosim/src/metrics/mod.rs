@@ -391,7 +391,7 @@ mod tests {
         m.reached_goal(0.4);
         m.reached_goal(9.0);
         let s = m.finish("t", 0.2, 7, 10.0, &Criteria::default());
-        assert_eq!(s.lateral_dev_cm.min, -1.0 * 1.0);
+        assert_eq!(s.lateral_dev_cm.min, -1.0);
         assert!((s.lateral_dev_cm.max - 2.0).abs() < 1e-9);
         let rms = ((1.0f64 + 4.0) / 5.0).sqrt();
         assert!((s.lateral_dev_cm.rms - rms).abs() < 1e-9);

@@ -63,16 +63,28 @@ impl CameraParams {
             })
         };
         if !(8..=8192).contains(&self.width_px) {
-            return bad("width_px", format!("must be in [8, 8192], got {}", self.width_px));
+            return bad(
+                "width_px",
+                format!("must be in [8, 8192], got {}", self.width_px),
+            );
         }
         if !(8..=8192).contains(&self.height_px) {
-            return bad("height_px", format!("must be in [8, 8192], got {}", self.height_px));
+            return bad(
+                "height_px",
+                format!("must be in [8, 8192], got {}", self.height_px),
+            );
         }
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 1000.0) {
-            return bad("rate_hz", format!("must be in (0, 1000], got {}", self.rate_hz));
+            return bad(
+                "rate_hz",
+                format!("must be in (0, 1000], got {}", self.rate_hz),
+            );
         }
         if !(self.noise_sigma.is_finite() && (0.0..=100.0).contains(&self.noise_sigma)) {
-            return bad("noise_sigma", format!("must be in [0, 100], got {}", self.noise_sigma));
+            return bad(
+                "noise_sigma",
+                format!("must be in [0, 100], got {}", self.noise_sigma),
+            );
         }
         Ok(())
     }
@@ -167,7 +179,8 @@ fn columns(iv: (f64, f64), width: usize) -> (usize, usize) {
 /// A fixed pseudo-random value in [0, 1) for a texture cell (the texture is part of the world,
 /// the same in every frame: a hash, not the noise stream).
 fn cell_hash(ix: i64, iy: i64) -> f32 {
-    let mut h = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    let mut h = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
     h ^= h >> 29;
     h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
     h ^= h >> 32;
@@ -284,7 +297,12 @@ impl CameraRenderer {
     /// (1 = nominal) into the internal frame buffer.
     pub fn render(&mut self, world: &World, robot: Pose2, gain: f64) {
         let (s, c) = robot.heading_rad.sin_cos();
-        let to_world = |p: [f64; 2]| [robot.x_m + c * p[0] - s * p[1], robot.y_m + s * p[0] + c * p[1]];
+        let to_world = |p: [f64; 2]| {
+            [
+                robot.x_m + c * p[0] - s * p[1],
+                robot.y_m + s * p[0] + c * p[1],
+            ]
+        };
         let rot = |d: [f64; 2]| [c * d[0] - s * d[1], s * d[0] + c * d[1]];
         let w = self.virt_w;
         let track = &world.track;
@@ -326,7 +344,8 @@ impl CameraRenderer {
                 let (tx, ty) = (dx / len, dy / len);
                 let (ax, ay) = (a[0] - p[0], a[1] - p[1]);
                 let along = affine_interval(ax * tx + ay * ty, b[0] * tx + b[1] * ty, 0.0, len);
-                let across = affine_interval(-ax * ty + ay * tx, -b[0] * ty + b[1] * tx, -half, half);
+                let across =
+                    affine_interval(-ax * ty + ay * tx, -b[0] * ty + b[1] * tx, -half, half);
                 if let (Some(i1), Some(i2)) = (along, across) {
                     let (lo, hi) = columns((i1.0.max(i2.0), i1.1.min(i2.1)), w);
                     self.class_row[lo..hi].fill(Class::Track as u8);
@@ -345,7 +364,11 @@ impl CameraRenderer {
                 }
                 if let Some(iv) = disc_interval(a, b, o.center, 0.5 * d) {
                     let (lo, hi) = columns(iv, w);
-                    let cls = if o.kind == ObstacleKind::Trunk { Class::Trunk } else { Class::Obstacle };
+                    let cls = if o.kind == ObstacleKind::Trunk {
+                        Class::Trunk
+                    } else {
+                        Class::Obstacle
+                    };
                     self.class_row[lo..hi].fill(cls as u8);
                 }
             }
@@ -364,7 +387,10 @@ impl CameraRenderer {
             for (u, px) in out.chunks_exact_mut(3).enumerate() {
                 let wx = a0 + u as f64 * b0;
                 let wy = a1 + u as f64 * b1;
-                let tex = cell_hash((wx * inv_cell).floor() as i64, (wy * inv_cell).floor() as i64);
+                let tex = cell_hash(
+                    (wx * inv_cell).floor() as i64,
+                    (wy * inv_cell).floor() as i64,
+                );
                 let base = match self.class_row[u] {
                     x if x == Class::Track as u8 => track.rgb,
                     x if x == Class::Obstacle as u8 => OBSTACLE_RGB,
@@ -372,7 +398,11 @@ impl CameraRenderer {
                     _ => ground.rgb,
                 };
                 // Tape is smoother than soil: half the texture.
-                let k = if self.class_row[u] == Class::Track as u8 { 0.5 } else { 1.0 };
+                let k = if self.class_row[u] == Class::Track as u8 {
+                    0.5
+                } else {
+                    1.0
+                };
                 let f = (1.0 + k * contrast * (2.0 * tex - 1.0)) * self.shade_row[u] * gain;
                 px[0] = (base[0] as f32 * f).clamp(0.0, 255.0) as u8;
                 px[1] = (base[1] as f32 * f).clamp(0.0, 255.0) as u8;
@@ -398,7 +428,10 @@ impl CameraRenderer {
                         bits = self.rng.next_u64();
                         left = 2;
                     }
-                    let s = (bits & 0xFF) + ((bits >> 8) & 0xFF) + ((bits >> 16) & 0xFF) + ((bits >> 24) & 0xFF);
+                    let s = (bits & 0xFF)
+                        + ((bits >> 8) & 0xFF)
+                        + ((bits >> 16) & 0xFF)
+                        + ((bits >> 24) & 0xFF);
                     bits >>= 32;
                     left -= 1;
                     v += self.noise_lut[s as usize] as i32;
@@ -411,5 +444,179 @@ impl CameraRenderer {
     /// The robot-frame ground point seen at output pixel (u, v), through the same model.
     pub fn pixel_to_ground(&self, u: f64, v: f64) -> Option<Point2> {
         self.model.pixel_to_ground(u, v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::track::Track;
+    use crate::plant::world::{Ground, Obstacle, Shadow};
+    use agrinav_controller::vision::camera::Mounting;
+
+    const BLUE: [u8; 3] = [40, 90, 200];
+
+    fn model(w: u32, h: u32) -> CameraModel {
+        CameraModel::paper(Mounting {
+            height_m: 0.5,
+            pitch_rad: 30f64.to_radians(),
+            x_m: 0.15,
+            y_m: 0.0,
+        })
+        .scaled_to(w, h)
+    }
+
+    fn world() -> World {
+        World {
+            track: Track::from_points(&[[-1.0, 0.0], [20.0, 0.0]], 0.35, BLUE).unwrap(),
+            obstacles: vec![],
+            shadows: vec![],
+            ground: Ground {
+                texture_contrast: 0.0,
+                ..Ground::default()
+            },
+        }
+    }
+
+    fn px(r: &CameraRenderer, u: usize, v: usize) -> [u8; 3] {
+        let w = r.model().width_px as usize;
+        let i = (v * w + u) * 3;
+        let f = r.frame_bytes();
+        [f[i], f[i + 1], f[i + 2]]
+    }
+
+    /// Pixels just inside and just outside the projected tape edges have the tape's and the
+    /// soil's colour: the renderer and the controller's camera model agree on the geometry.
+    #[test]
+    fn track_edges_land_where_the_camera_model_projects_them() {
+        let m = model(640, 480);
+        let mut r = CameraRenderer::new(m, 0.0, 1);
+        r.render(&world(), Pose2::default(), 1.0);
+        let mut checked = 0;
+        for x_m in [0.7, 0.9, 1.2] {
+            for (y_m, inside) in [
+                (0.16, true),
+                (-0.16, true),
+                (0.19, false),
+                (-0.19, false),
+                (0.0, true),
+            ] {
+                let Some((u, v)) = m.ground_to_pixel(Point2::new(x_m, y_m)) else {
+                    continue;
+                };
+                if u < 0.0 || v < 0.0 || u >= 639.0 || v >= 479.0 {
+                    continue;
+                }
+                let c = px(&r, u.round() as usize, v.round() as usize);
+                let want = if inside { BLUE } else { world().ground.rgb };
+                assert_eq!(c, want, "ground ({x_m}, {y_m}) at pixel ({u:.1}, {v:.1})");
+                checked += 1;
+            }
+        }
+        assert!(checked >= 10, "{checked}");
+    }
+
+    #[test]
+    fn moving_the_robot_left_moves_the_track_right() {
+        let m = model(320, 240);
+        let mut r = CameraRenderer::new(m, 0.0, 1);
+        let centroid = |r: &CameraRenderer| {
+            let (mut sum, mut n) = (0.0, 0.0);
+            for u in 0..320 {
+                if px(r, u, 200) == BLUE {
+                    sum += u as f64;
+                    n += 1.0;
+                }
+            }
+            sum / n
+        };
+        r.render(&world(), Pose2::default(), 1.0);
+        let c0 = centroid(&r);
+        r.render(
+            &world(),
+            Pose2 {
+                y_m: 0.05,
+                ..Pose2::default()
+            },
+            1.0,
+        );
+        let c1 = centroid(&r);
+        assert!(c1 > c0 + 5.0, "{c0} -> {c1}");
+        // Turned left (CCW), the track also appears to the right.
+        r.render(
+            &world(),
+            Pose2 {
+                heading_rad: 0.1,
+                ..Pose2::default()
+            },
+            1.0,
+        );
+        assert!(centroid(&r) > c0 + 5.0);
+    }
+
+    #[test]
+    fn shadows_footprints_and_blinding_light() {
+        let m = model(160, 120);
+        let mut w = world();
+        let centre = m.pixel_to_ground(80.0, 60.0).unwrap();
+        w.obstacles
+            .push(Obstacle::cylinder(ObstacleKind::Obstacle, [centre.x, 0.0], 0.1).unwrap());
+        w.shadows.push(Shadow {
+            center: [centre.x, -0.23],
+            radius_m: 0.04,
+            brightness: 0.5,
+        });
+        let mut r = CameraRenderer::new(m, 0.0, 1);
+        r.render(&w, Pose2::default(), 1.0);
+        assert_eq!(px(&r, 80, 60), OBSTACLE_RGB);
+        let (us, vs) = m.ground_to_pixel(Point2::new(centre.x, -0.23)).unwrap();
+        assert!(us > 0.0 && us < 159.0, "{us}");
+        let g = w.ground.rgb;
+        let half = [g[0] / 2, g[1] / 2, g[2] / 2];
+        let got = px(&r, us.round() as usize, vs.round() as usize);
+        for k in 0..3 {
+            assert!(
+                (got[k] as i32 - half[k] as i32).abs() <= 1,
+                "{got:?} vs {half:?}"
+            );
+        }
+        r.render(&w, Pose2::default(), 6.0);
+        let white = r.frame_bytes().iter().filter(|&&b| b == 255).count();
+        assert!(white as f64 > 0.6 * r.frame_bytes().len() as f64, "{white}");
+    }
+
+    #[test]
+    fn noise_is_seeded_and_has_the_requested_spread() {
+        let m = model(160, 120);
+        let render = |seed, sigma| {
+            let mut r = CameraRenderer::new(m, sigma, seed);
+            r.render(&world(), Pose2::default(), 1.0);
+            r.frame_bytes().to_vec()
+        };
+        let clean = render(1, 0.0);
+        let a = render(5, 4.0);
+        assert_eq!(a, render(5, 4.0));
+        assert_ne!(a, render(6, 4.0));
+        let diffs: Vec<f64> = a
+            .iter()
+            .zip(&clean)
+            .map(|(x, y)| *x as f64 - *y as f64)
+            .collect();
+        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+        let sd =
+            (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / diffs.len() as f64).sqrt();
+        assert!(mean.abs() < 0.1, "{mean}");
+        assert!((sd - 4.0).abs() < 0.3, "{sd}");
+    }
+
+    #[test]
+    fn frame_view_is_valid_rgb8() {
+        let r = CameraRenderer::new(model(64, 48), 1.0, 1);
+        let f = r.frame_view(42);
+        assert_eq!(f.validate(), Ok(()));
+        assert_eq!(
+            (f.width, f.height, f.stamp_us, f.format),
+            (64, 48, 42, PixelFormat::Rgb8)
+        );
     }
 }

@@ -121,7 +121,9 @@ fn fmt_tick(v: f64) -> String {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 impl Figure {
@@ -184,7 +186,14 @@ impl Figure {
             y0 = cy - 0.5 * s * ph;
             y1 = cy + 0.5 * s * ph;
         }
-        Frame { x0, x1, y0, y1, w, h }
+        Frame {
+            x0,
+            x1,
+            y0,
+            y1,
+            w,
+            h,
+        }
     }
 
     /// The figure as an SVG document.
@@ -238,11 +247,25 @@ impl Figure {
                     label,
                 } => {
                     let mut d = String::new();
-                    for (i, p) in points.iter().filter(|p| p[0].is_finite() && p[1].is_finite()).enumerate() {
+                    for (i, p) in points
+                        .iter()
+                        .filter(|p| p[0].is_finite() && p[1].is_finite())
+                        .enumerate()
+                    {
                         let q = f.px(*p);
-                        let _ = write!(d, "{}{:.2},{:.2} ", if i == 0 { "M" } else { "L" }, q[0], q[1]);
+                        let _ = write!(
+                            d,
+                            "{}{:.2},{:.2} ",
+                            if i == 0 { "M" } else { "L" },
+                            q[0],
+                            q[1]
+                        );
                     }
-                    let dash = if *dashed { r#" stroke-dasharray="6,4""# } else { "" };
+                    let dash = if *dashed {
+                        r#" stroke-dasharray="6,4""#
+                    } else {
+                        ""
+                    };
                     let _ = writeln!(
                         s,
                         r#"<path d="{}" fill="none" stroke="rgb({},{},{})" stroke-width="{width_px}"{dash}/>"#,
@@ -264,23 +287,28 @@ impl Figure {
                     let q = f.px(*center);
                     let r = radius * f.scale_x();
                     let fill_s = match fill {
-                        Some((c, a)) => format!(r#"fill="rgb({},{},{})" fill-opacity="{a:.2}""#, c[0], c[1], c[2]),
+                        Some((c, a)) => format!(
+                            r#"fill="rgb({},{},{})" fill-opacity="{a:.2}""#,
+                            c[0], c[1], c[2]
+                        ),
                         None => r#"fill="none""#.into(),
                     };
                     let stroke_s = match stroke {
                         Some(c) => format!(r#" stroke="rgb({},{},{})""#, c[0], c[1], c[2]),
                         None => String::new(),
                     };
-                    let _ = writeln!(s, r#"<circle cx="{:.2}" cy="{:.2}" r="{r:.2}" {fill_s}{stroke_s}/>"#, q[0], q[1]);
+                    let _ = writeln!(
+                        s,
+                        r#"<circle cx="{:.2}" cy="{:.2}" r="{r:.2}" {fill_s}{stroke_s}/>"#,
+                        q[0], q[1]
+                    );
                 }
                 Item::HLine { y, rgb, label } => {
                     let yy = f.px([f.x0, *y])[1];
                     let _ = writeln!(
                         s,
                         r#"<line x1="{pl}" y1="{yy:.2}" x2="{pr}" y2="{yy:.2}" stroke="rgb({},{},{})" stroke-dasharray="6,4"/>"#,
-                        rgb[0],
-                        rgb[1],
-                        rgb[2]
+                        rgb[0], rgb[1], rgb[2]
                     );
                     if !label.is_empty() {
                         legend.push((label.clone(), *rgb, true));
@@ -324,7 +352,11 @@ impl Figure {
             }
             seen.push(label);
             let y = pt + 16.0 + row * 16.0;
-            let dash = if *dashed { r#" stroke-dasharray="6,4""# } else { "" };
+            let dash = if *dashed {
+                r#" stroke-dasharray="6,4""#
+            } else {
+                ""
+            };
             let _ = writeln!(
                 s,
                 r#"<line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="rgb({},{},{})" stroke-width="2"{dash}/><text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
@@ -345,7 +377,9 @@ impl Figure {
 
     /// The figure as PNG bytes (shapes, grid and tick marks; no text).
     pub fn to_png(&self) -> Result<Vec<u8>, String> {
-        use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, StrokeDash, Transform};
+        use tiny_skia::{
+            Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, StrokeDash, Transform,
+        };
         let f = self.frame();
         let mut pm = Pixmap::new(self.width_px, self.height_px).ok_or("empty figure")?;
         pm.fill(Color::WHITE);
@@ -357,17 +391,28 @@ impl Figure {
         };
         let stroke = |w: f64, dashed: bool| Stroke {
             width: w as f32,
-            dash: if dashed { StrokeDash::new(vec![6.0, 4.0], 0.0) } else { None },
+            dash: if dashed {
+                StrokeDash::new(vec![6.0, 4.0], 0.0)
+            } else {
+                None
+            },
             ..Stroke::default()
         };
-        let line = |pm: &mut Pixmap, a: [f64; 2], b: [f64; 2], rgb: [u8; 3], w: f64, dashed: bool| {
-            let mut pb = PathBuilder::new();
-            pb.move_to(a[0] as f32, a[1] as f32);
-            pb.line_to(b[0] as f32, b[1] as f32);
-            if let Some(path) = pb.finish() {
-                pm.stroke_path(&path, &paint(rgb, 1.0), &stroke(w, dashed), Transform::identity(), None);
-            }
-        };
+        let line =
+            |pm: &mut Pixmap, a: [f64; 2], b: [f64; 2], rgb: [u8; 3], w: f64, dashed: bool| {
+                let mut pb = PathBuilder::new();
+                pb.move_to(a[0] as f32, a[1] as f32);
+                pb.line_to(b[0] as f32, b[1] as f32);
+                if let Some(path) = pb.finish() {
+                    pm.stroke_path(
+                        &path,
+                        &paint(rgb, 1.0),
+                        &stroke(w, dashed),
+                        Transform::identity(),
+                        None,
+                    );
+                }
+            };
         let (pl, pt, pr, pb_) = (MARGIN_L, MARGIN_T, f.w - MARGIN_R, f.h - MARGIN_B);
         for t in ticks(f.x0, f.x1) {
             let x = f.px([t, f.y0])[0];
@@ -379,9 +424,15 @@ impl Figure {
             line(&mut pm, [pl, y], [pr, y], [228, 228, 228], 1.0, false);
             line(&mut pm, [pl - 5.0, y], [pl, y], [0, 0, 0], 1.0, false);
         }
-        let clip = Rect::from_ltrb(pl as f32, pt as f32, pr as f32, pb_ as f32).ok_or("figure too small")?;
+        let clip = Rect::from_ltrb(pl as f32, pt as f32, pr as f32, pb_ as f32)
+            .ok_or("figure too small")?;
         let mut mask = tiny_skia::Mask::new(self.width_px, self.height_px).ok_or("empty figure")?;
-        mask.fill_path(&PathBuilder::from_rect(clip), FillRule::Winding, false, Transform::identity());
+        mask.fill_path(
+            &PathBuilder::from_rect(clip),
+            FillRule::Winding,
+            false,
+            Transform::identity(),
+        );
         for it in &self.items {
             match it {
                 Item::Line {
@@ -392,7 +443,11 @@ impl Figure {
                     ..
                 } => {
                     let mut pb = PathBuilder::new();
-                    for (i, p) in points.iter().filter(|p| p[0].is_finite() && p[1].is_finite()).enumerate() {
+                    for (i, p) in points
+                        .iter()
+                        .filter(|p| p[0].is_finite() && p[1].is_finite())
+                        .enumerate()
+                    {
                         let q = f.px(*p);
                         if i == 0 {
                             pb.move_to(q[0] as f32, q[1] as f32);
@@ -401,7 +456,13 @@ impl Figure {
                         }
                     }
                     if let Some(path) = pb.finish() {
-                        pm.stroke_path(&path, &paint(*rgb, 1.0), &stroke(*width_px, *dashed), Transform::identity(), Some(&mask));
+                        pm.stroke_path(
+                            &path,
+                            &paint(*rgb, 1.0),
+                            &stroke(*width_px, *dashed),
+                            Transform::identity(),
+                            Some(&mask),
+                        );
                     }
                 }
                 Item::Circle {
@@ -412,12 +473,25 @@ impl Figure {
                 } => {
                     let q = f.px(*center);
                     let r = (radius * f.scale_x()).max(0.5);
-                    if let Some(path) = PathBuilder::from_circle(q[0] as f32, q[1] as f32, r as f32) {
+                    if let Some(path) = PathBuilder::from_circle(q[0] as f32, q[1] as f32, r as f32)
+                    {
                         if let Some((c, a)) = fill {
-                            pm.fill_path(&path, &paint(*c, *a), FillRule::Winding, Transform::identity(), Some(&mask));
+                            pm.fill_path(
+                                &path,
+                                &paint(*c, *a),
+                                FillRule::Winding,
+                                Transform::identity(),
+                                Some(&mask),
+                            );
                         }
                         if let Some(c) = st {
-                            pm.stroke_path(&path, &paint(*c, 1.0), &stroke(1.0, false), Transform::identity(), Some(&mask));
+                            pm.stroke_path(
+                                &path,
+                                &paint(*c, 1.0),
+                                &stroke(1.0, false),
+                                Transform::identity(),
+                                Some(&mask),
+                            );
                         }
                     }
                 }
@@ -430,7 +504,13 @@ impl Figure {
         let mut pb = PathBuilder::new();
         pb.push_rect(clip);
         if let Some(path) = pb.finish() {
-            pm.stroke_path(&path, &paint([0, 0, 0], 1.0), &stroke(1.0, false), Transform::identity(), None);
+            pm.stroke_path(
+                &path,
+                &paint([0, 0, 0], 1.0),
+                &stroke(1.0, false),
+                Transform::identity(),
+                None,
+            );
         }
         pm.encode_png().map_err(|e| e.to_string())
     }

@@ -40,7 +40,7 @@ fn track_turns_are_at_the_papers_samples() {
         assert!((g - w).abs() <= 1, "{changes:?}");
     }
     // Right turn first: heading goes negative.
-    let mid = t.point_at(1.5708 + 0.4);
+    let mid = t.point_at(2.0);
     assert!(mid[2] < 0.0);
 }
 
@@ -123,8 +123,8 @@ fn bad_documents_are_typed_errors() {
             "faults[0]",
         ),
         (
-            "[camera]\npitch_deg = 95.0\n[track]\npoints = [[0.0,0.0],[1.0,0.0]]",
-            "camera.pitch_deg",
+            "[camera]\nnoise_sigma = -1.0\n[track]\npoints = [[0.0,0.0],[1.0,0.0]]",
+            "camera.noise_sigma",
         ),
     ] {
         let e = Scenario::from_toml_str::<&str>(text, &[]).unwrap_err();
