@@ -107,29 +107,40 @@ impl StepRecord {
 
     /// Appends one CSV line (fixed decimals, so the same run gives the same bytes).
     pub fn write_csv(&self, out: &mut String) {
-        let clearance = if self.clearance_m.is_finite() {
-            format!("{:.4}", self.clearance_m)
-        } else {
-            String::new()
-        };
-        let _ = writeln!(
-            out,
-            "{},{:.1},{:.4},{:.4},{:.3},{:.4},{:.3},{:.3},{:.3},{:.3},{:.4},{:.4},{},{}",
-            self.step,
-            self.t_s,
-            self.x_m,
-            self.y_m,
-            self.heading_rad.to_degrees(),
-            self.proj.station_m,
-            lateral_dev_cm(&self.proj),
-            heading_dev_deg(&self.proj, self.heading_rad),
-            self.wheel_rpm[0],
-            self.wheel_rpm[1],
-            self.cmd_v_mps,
-            self.cmd_omega_rad_s,
-            self.mode,
-            clearance
-        );
+        let _ = write!(out, "{},", self.step);
+        let cols = [
+            (self.t_s, 1),
+            (self.x_m, 4),
+            (self.y_m, 4),
+            (self.heading_rad.to_degrees(), 3),
+            (self.proj.station_m, 4),
+            (lateral_dev_cm(&self.proj), 3),
+            (heading_dev_deg(&self.proj, self.heading_rad), 3),
+            (self.wheel_rpm[0], 3),
+            (self.wheel_rpm[1], 3),
+            (self.cmd_v_mps, 4),
+            (self.cmd_omega_rad_s, 4),
+        ];
+        for (v, d) in cols {
+            push_fixed(out, v, d);
+            out.push(',');
+        }
+        out.push_str(self.mode);
+        out.push(',');
+        if self.clearance_m.is_finite() {
+            push_fixed(out, self.clearance_m, 4);
+        }
+        out.push('\n');
+    }
+}
+
+/// Writes `v` with `decimals` decimals, without the sign of a value that rounds to zero
+/// ("-0.000" becomes "0.000").
+fn push_fixed(out: &mut String, v: f64, decimals: usize) {
+    let start = out.len();
+    let _ = write!(out, "{v:.decimals$}");
+    if out[start..].starts_with('-') && out[start + 1..].bytes().all(|b| b == b'0' || b == b'.') {
+        out.remove(start);
     }
 }
 
@@ -432,6 +443,10 @@ mod tests {
     fn csv_line_has_every_column() {
         let mut out = String::new();
         rec(3, 0.01, 0.0, [20.0, 20.0], f64::INFINITY).write_csv(&mut out);
+        let mut z = String::new();
+        push_fixed(&mut z, -0.00001, 3);
+        push_fixed(&mut z, -0.5, 1);
+        assert_eq!(z, "0.000-0.5");
         let cols = StepRecord::CSV_HEADER.split(',').count();
         assert_eq!(out.trim_end().split(',').count(), cols);
         assert!(out.starts_with("3,0.3,0.8000,0.0100,"), "{out}");

@@ -133,8 +133,12 @@ pub struct CameraRenderer {
     virt: Vec<u8>,
     class_row: Vec<u8>,
     shade_row: Vec<f32>,
-    /// Noise offset for a sum of four random bytes (Irwin–Hall ≈ normal).
-    noise_lut: Vec<i16>,
+    /// Noise offset for one random byte: the 256 quantiles of N(0, σ²) (inverse CDF).
+    noise_lut: [i16; 256],
+    /// Texture multipliers (256 = 1.0) of a 256 × 256 tile of cells, for the last contrast used.
+    texture: Vec<u16>,
+    texture_contrast: f64,
+    shade_fixed: Vec<u32>,
     rng: NoiseRng,
     frame: Vec<u8>,
 }
@@ -185,6 +189,39 @@ fn cell_hash(ix: i64, iy: i64) -> f32 {
     h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
     h ^= h >> 32;
     (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+/// Inverse of the standard normal CDF (Acklam's rational approximation, |error| < 1.2e-9).
+fn inverse_normal_cdf(p: f64) -> f64 {
+    const A: [f64; 6] = [-3.969683028665376e1, 2.209460984245205e2, -2.759285104469687e2, 1.383577518672690e2, -3.066479806614716e1, 2.506628277459239];
+    const B: [f64; 5] = [-5.447609879822406e1, 1.615858368580409e2, -1.556989798598866e2, 6.680131188771972e1, -1.328068155288572e1];
+    const C: [f64; 6] = [-7.784894002430293e-3, -3.223964580411365e-1, -2.400758277161838, -2.549732539343734, 4.374664141464968, 2.938163982698783];
+    const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    let pl = 0.02425;
+    if p < pl {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - pl {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -inverse_normal_cdf(1.0 - p)
+    }
+}
+
+/// 256 noise offsets whose distribution is N(0, σ²) sampled at its quantiles, rescaled so the
+/// table's own standard deviation is exactly σ (one random byte per channel).
+fn noise_table(sigma: f64) -> [i16; 256] {
+    let q: Vec<f64> = (0..256).map(|i| inverse_normal_cdf((i as f64 + 0.5) / 256.0)).collect();
+    let sd = (q.iter().map(|v| v * v).sum::<f64>() / 256.0).sqrt();
+    let mut t = [0i16; 256];
+    for (k, v) in q.iter().enumerate() {
+        t[k] = (v / sd * sigma).round().clamp(-255.0, 255.0) as i16;
+    }
+    t
 }
 
 impl CameraRenderer {
@@ -243,11 +280,7 @@ impl CameraRenderer {
                 })
             })
             .collect();
-        // Sum of four uniform bytes: mean 510, σ = sqrt(4·(256² − 1)/12) ≈ 147.8.
-        let sd = (4.0 * (256.0f64 * 256.0 - 1.0) / 12.0).sqrt();
-        let noise_lut = (0..=1020)
-            .map(|s| ((s as f64 - 510.0) / sd * noise_sigma).round() as i16)
-            .collect();
+        let noise_lut = noise_table(noise_sigma);
         CameraRenderer {
             model,
             noise_sigma,
@@ -261,6 +294,9 @@ impl CameraRenderer {
             class_row: vec![0; virt_w],
             shade_row: vec![1.0; virt_w],
             noise_lut,
+            texture: Vec::new(),
+            texture_contrast: f64::NAN,
+            shade_fixed: vec![256; virt_w],
             rng: NoiseRng::new(seed, stream::CAMERA),
             frame: vec![0; w * h * 3],
         }
@@ -310,7 +346,19 @@ impl CameraRenderer {
         let pts = track.points();
         let ground = world.ground;
         let cell = ground.texture_cell_m.max(1e-6);
-        let contrast = ground.texture_contrast as f32;
+        if self.texture_contrast != ground.texture_contrast {
+            self.texture_contrast = ground.texture_contrast;
+            let c = ground.texture_contrast;
+            self.texture = (0..256 * 256)
+                .map(|i| {
+                    let t = cell_hash((i % 256) as i64, (i / 256) as i64) as f64;
+                    (256.0 * (1.0 + c * (2.0 * t - 1.0))).clamp(0.0, 1023.0) as u16
+                })
+                .collect();
+        }
+        let bases = [ground.rgb, track.rgb, OBSTACLE_RGB, TRUNK_RGB];
+        // 256 = gain 1; at most 64 (everything saturates long before).
+        let gain_fixed = (gain.clamp(0.0, 64.0) * 256.0) as u64;
         let gain = gain.max(0.0) as f32;
         for r in 0..self.virt_h {
             let out = &mut self.virt[r * w * 3..(r + 1) * w * 3];
@@ -383,60 +431,50 @@ impl CameraRenderer {
                     }
                 }
             }
-            let (inv_cell, a0, a1, b0, b1) = (1.0 / cell, a[0], a[1], b[0], b[1]);
+            for (f, v) in self.shade_fixed.iter_mut().zip(&self.shade_row) {
+                *f = (*v * 256.0) as u32;
+            }
+            // Texture cells along the row in 32.32 fixed point: the ground point is affine in u.
+            let scale = 4_294_967_296.0 / cell;
+            let (mut fx, mut fy) = ((a[0] * scale) as i128, (a[1] * scale) as i128);
+            let (dfx, dfy) = ((b[0] * scale) as i128, (b[1] * scale) as i128);
             for (u, px) in out.chunks_exact_mut(3).enumerate() {
-                let wx = a0 + u as f64 * b0;
-                let wy = a1 + u as f64 * b1;
-                let tex = cell_hash(
-                    (wx * inv_cell).floor() as i64,
-                    (wy * inv_cell).floor() as i64,
-                );
-                let base = match self.class_row[u] {
-                    x if x == Class::Track as u8 => track.rgb,
-                    x if x == Class::Obstacle as u8 => OBSTACLE_RGB,
-                    x if x == Class::Trunk as u8 => TRUNK_RGB,
-                    _ => ground.rgb,
-                };
-                // Tape is smoother than soil: half the texture.
-                let k = if self.class_row[u] == Class::Track as u8 {
-                    0.5
-                } else {
-                    1.0
-                };
-                let f = (1.0 + k * contrast * (2.0 * tex - 1.0)) * self.shade_row[u] * gain;
-                px[0] = (base[0] as f32 * f).clamp(0.0, 255.0) as u8;
-                px[1] = (base[1] as f32 * f).clamp(0.0, 255.0) as u8;
-                px[2] = (base[2] as f32 * f).clamp(0.0, 255.0) as u8;
+                let ix = ((fx >> 32) as i64 & 255) as usize;
+                let iy = ((fy >> 32) as i64 & 255) as usize;
+                fx += dfx;
+                fy += dfy;
+                let class = self.class_row[u] as usize;
+                let mut m = self.texture[iy * 256 + ix] as u64;
+                if class == Class::Track as usize {
+                    // Tape is smoother than soil: half the texture.
+                    m = (m + 256) >> 1;
+                }
+                let k = m * self.shade_fixed[u] as u64 * gain_fixed;
+                let base = &bases[class];
+                px[0] = ((base[0] as u64 * k) >> 24).min(255) as u8;
+                px[1] = ((base[1] as u64 * k) >> 24).min(255) as u8;
+                px[2] = ((base[2] as u64 * k) >> 24).min(255) as u8;
             }
         }
-        // Lens distortion (nearest neighbour) and noise.
-        let noisy = self.noise_sigma > 0.0;
-        let mut bits = 0u64;
-        let mut left = 0u32;
+        // Lens distortion (nearest neighbour).
         for (i, px) in self.frame.chunks_exact_mut(3).enumerate() {
             let src = self.remap[i];
-            let rgb = if src == NO_SOURCE {
-                [0, 0, 0]
+            if src == NO_SOURCE {
+                px.copy_from_slice(&[0, 0, 0]);
             } else {
                 let j = src as usize * 3;
-                [self.virt[j], self.virt[j + 1], self.virt[j + 2]]
-            };
-            for ch in 0..3 {
-                let mut v = rgb[ch] as i32;
-                if noisy {
-                    if left == 0 {
-                        bits = self.rng.next_u64();
-                        left = 2;
-                    }
-                    let s = (bits & 0xFF)
-                        + ((bits >> 8) & 0xFF)
-                        + ((bits >> 16) & 0xFF)
-                        + ((bits >> 24) & 0xFF);
-                    bits >>= 32;
-                    left -= 1;
-                    v += self.noise_lut[s as usize] as i32;
+                px.copy_from_slice(&self.virt[j..j + 3]);
+            }
+        }
+        // Noise: one random byte per channel, mapped through the N(0, σ²) quantile table.
+        if self.noise_sigma > 0.0 {
+            for chunk in self.frame.chunks_mut(8) {
+                let mut bits = self.rng.next_u64();
+                for b in chunk {
+                    let v = *b as i32 + self.noise_lut[(bits & 0xFF) as usize] as i32;
+                    *b = v.clamp(0, 255) as u8;
+                    bits >>= 8;
                 }
-                px[ch] = v.clamp(0, 255) as u8;
             }
         }
     }

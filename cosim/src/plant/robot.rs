@@ -19,7 +19,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RobotParams {
-    /// Drive-wheel radius (m). Not in the paper; 0.075 m.
+    /// Drive-wheel radius (m). Not in the paper; 0.10 m, the controller's `control.wheel_radius_m`
+    /// default (20 r/min is then 0.209 m/s).
     pub wheel_radius_m: f64,
     /// Distance between the two drive wheels (m). Not in the paper; 0.40 m (inside the 0.45 m width).
     pub wheel_separation_m: f64,
@@ -29,9 +30,9 @@ pub struct RobotParams {
     pub width_m: f64,
     /// Forward offset of the footprint centre from the axle centre (m); 0: axle in the middle.
     pub footprint_offset_m: f64,
-    /// Largest wheel speed the motors reach (r/min). Not in the paper; 150 r/min (≈1.18 m/s).
+    /// Largest wheel speed the motors reach (r/min). Not in the paper; 150 r/min (≈1.57 m/s).
     pub max_wheel_rpm: f64,
-    /// Largest wheel angular acceleration (rad/s²). Not in the paper; 20 rad/s² (1.5 m/s²).
+    /// Largest wheel angular acceleration (rad/s²). Not in the paper; 20 rad/s² (2 m/s²).
     pub max_wheel_accel_rad_s2: f64,
     /// Standard deviation of the relative wheel slip per sub-step (0 = no slip).
     pub slip_sigma: f64,
@@ -42,7 +43,7 @@ pub struct RobotParams {
 impl Default for RobotParams {
     fn default() -> Self {
         RobotParams {
-            wheel_radius_m: 0.075,
+            wheel_radius_m: 0.10,
             wheel_separation_m: 0.40,
             length_m: 0.30,
             width_m: 0.45,
@@ -320,7 +321,7 @@ mod tests {
         for _ in 0..100 {
             r.step([w, w], 0.1);
         }
-        let v = w * 0.075;
+        let v = w * 0.10;
         assert!((r.pose().x_m - x0 - 10.0 * v).abs() < 1e-9);
         assert!(r.pose().y_m.abs() < 1e-12);
         let odom = r.odometry();

@@ -40,7 +40,7 @@ fn track_turns_are_at_the_papers_samples() {
         assert!((g - w).abs() <= 1, "{changes:?}");
     }
     // Right turn first: heading goes negative.
-    let mid = t.point_at(2.0);
+    let mid = t.point_at(2.6);
     assert!(mid[2] < 0.0);
 }
 
