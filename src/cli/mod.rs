@@ -6,4 +6,5 @@ pub mod config;
 pub mod inspect;
 pub mod inspect_image;
 pub mod rplidar;
+pub mod sim;
 pub mod step;
