@@ -7,7 +7,7 @@
 
 use agrinav_tests::agrinav_bin;
 use serde_json::Value;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Output;
 
 fn out_dir(name: &str) -> PathBuf {
@@ -16,7 +16,7 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
-fn sim(args: &[&str], out: &PathBuf) -> Output {
+fn sim(args: &[&str], out: &Path) -> Output {
     let mut cmd = std::process::Command::new(agrinav_bin());
     cmd.arg("sim").arg("--quiet").arg("--out").arg(out);
     cmd.args([
@@ -166,7 +166,7 @@ fn same_seed_same_bytes_other_seed_same_verdict() {
     let oa = sim(&args("7"), &a);
     let ob = sim(&args("7"), &b);
     let oc = sim(&args("8"), &c);
-    let read = |d: &PathBuf, f: &str| std::fs::read(d.join(f)).unwrap();
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
     let csv = "six-obstacles_0.50mps/steps.csv";
     assert_eq!(read(&a, csv), read(&b, csv));
     assert_eq!(read(&a, "summary.json"), read(&b, "summary.json"));
@@ -186,7 +186,7 @@ fn same_seed_same_bytes_other_seed_same_verdict() {
     assert_eq!(oa.status.code(), oc.status.code());
 }
 
-fn run_with(out: &PathBuf, extra: &[&str]) -> Value {
+fn run_with(out: &Path, extra: &[&str]) -> Value {
     let mut args = vec![
         "six-obstacles",
         "--json",
@@ -203,7 +203,7 @@ fn run_with(out: &PathBuf, extra: &[&str]) -> Value {
     json_of(&o)
 }
 
-fn csv_rows(out: &PathBuf) -> Vec<Vec<String>> {
+fn csv_rows(out: &Path) -> Vec<Vec<String>> {
     let csv = std::fs::read_to_string(out.join("six-obstacles_0.50mps/steps.csv")).unwrap();
     csv.lines()
         .skip(1)
