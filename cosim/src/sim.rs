@@ -21,7 +21,7 @@ use agrinav_controller::Config;
 use agrinav_controller::config::ConfigError;
 use agrinav_controller::lidar::Scan;
 use agrinav_controller::step::{
-    Controller, Inputs, Mode, Odometry, Outputs, ScanInput, SensorPose,
+    Controller, Inputs, Mode, Odometry, Outputs, Reason, ScanInput, SensorPose,
 };
 use agrinav_controller::vision::CameraError;
 
@@ -49,6 +49,22 @@ pub fn mode_label(m: Mode) -> &'static str {
     }
 }
 
+/// The label of a controller reason (snake case, as its serde name).
+pub fn reason_label(r: Reason) -> &'static str {
+    match r {
+        Reason::FollowingTrack => "following_track",
+        Reason::ObstacleAhead => "obstacle_ahead",
+        Reason::Reacquiring => "reacquiring",
+        Reason::TrackLost => "track_lost",
+        Reason::CameraUnavailable => "camera_unavailable",
+        Reason::ObstacleInStopDistance => "obstacle_in_stop_distance",
+        Reason::NoPassableDirection => "no_passable_direction",
+        Reason::ScanStale => "scan_stale",
+        Reason::CameraStale => "camera_stale",
+        Reason::InvalidInput => "invalid_input",
+    }
+}
+
 /// Sets `table.path = value` unless the scenario already set it (`force` = false), creating
 /// intermediate tables.
 fn set_key(table: &mut toml::Table, path: &[&str], value: toml::Value, force: bool) {
@@ -71,7 +87,7 @@ fn set_key(table: &mut toml::Table, path: &[&str], value: toml::Value, force: bo
 /// The controller configuration for a run of `scenario` at `speed_mps`: the scenario's
 /// `[controller]` table, plus what the controller must know about this robot and run unless the
 /// scenario says otherwise — the plant's wheel radius, wheel separation and footprint, the
-/// LiDAR's range, the step period — and the run's cruise speed (always).
+/// step period — and the run's speed (always): cruise and maximum speed, and the fuzzy gain.
 pub fn controller_config(scenario: &Scenario, speed_mps: f64) -> Result<Config, SimError> {
     let mut t = scenario.controller.clone();
     let r = &scenario.robot;
@@ -91,7 +107,17 @@ pub fn controller_config(scenario: &Scenario, speed_mps: f64) -> Result<Config, 
     set_key(&mut t, &["control", "robot_length_m"], f(r.length_m), false);
     set_key(&mut t, &["control", "robot_width_m"], f(r.width_m), false);
     set_key(&mut t, &["step", "period_s"], f(scenario.period_s), false);
+    // The run's speed is the experiment's variable: the planner cruises at it, the safety layer
+    // caps every mode at it, and the fuzzy track controller's gain K puts its centred-on-track
+    // output (0.9 K, Table 3) on it.
     set_key(&mut t, &["control", "cruise_speed_mps"], f(speed_mps), true);
+    set_key(&mut t, &["control", "max_speed_mps"], f(speed_mps), true);
+    set_key(
+        &mut t,
+        &["vision", "speed_gain_mps"],
+        f(speed_mps / 0.9),
+        false,
+    );
     let text = toml::to_string(&t).map_err(|e| ConfigError::Parse(e.to_string()))?;
     Ok(Config::from_toml_str(&text)?)
 }
@@ -163,6 +189,8 @@ pub struct Simulation {
     next_scan_s: f64,
     next_frame_s: f64,
     goal_station_m: f64,
+    /// Station of the last projection onto the track (m).
+    station_m: f64,
     done: bool,
 }
 
@@ -244,6 +272,7 @@ impl Simulation {
             next_scan_s: 0.0,
             next_frame_s: 0.0,
             goal_station_m,
+            station_m: st.station_m,
             done: false,
             world,
         })
@@ -333,7 +362,16 @@ impl Simulation {
         let clearance =
             self.world
                 .clearance([fp.x_m, fp.y_m], fp.heading_rad, r.length_m, r.width_m);
-        let proj = self.world.track.project([pose.x_m, pose.y_m]);
+        // Project near where the robot was: ±(1 m + 2 periods at top speed) of track.
+        let top_mps =
+            crate::plant::robot::rpm_to_rad_s(sc.robot.max_wheel_rpm) * sc.robot.wheel_radius_m;
+        let window = 1.0 + 2.0 * period * top_mps;
+        let proj = self.world.track.project_between(
+            [pose.x_m, pose.y_m],
+            self.station_m - window,
+            self.station_m + window,
+        );
+        self.station_m = proj.station_m;
         let rec = StepRecord {
             step: self.step,
             t_s,
@@ -345,8 +383,19 @@ impl Simulation {
             cmd_v_mps: out.v_mps,
             cmd_omega_rad_s: out.omega_radps,
             mode: mode_label(out.mode),
+            reason: reason_label(out.reason),
             tracking: out.mode == Mode::Track,
             clearance_m: clearance.min_m,
+            lidar_min_m: if have_scan {
+                let view = self.scan.view();
+                self.scan
+                    .ranges_m
+                    .iter()
+                    .filter(|r| view.is_valid_range(**r))
+                    .fold(f64::INFINITY, |m, r| m.min(*r as f64))
+            } else {
+                f64::INFINITY
+            },
         };
         self.metrics.push(&rec);
         rec.write_csv(&mut self.csv);
@@ -423,4 +472,91 @@ pub fn run(
     }
     progress(1.0);
     Ok(sim.finish())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn straight(overrides: &[&str]) -> Scenario {
+        let mut ov = vec!["track.points=[[0.0,0.0],[20.0,0.0]]"];
+        ov.extend_from_slice(overrides);
+        Scenario::builtin("six-obstacles", &ov).unwrap()
+    }
+
+    #[test]
+    fn controller_config_carries_the_robot_and_the_run_speed() {
+        let sc = straight(&[
+            "robot.wheel_radius_m=0.12",
+            "controller.control.track_m=0.38",
+        ]);
+        let cfg = controller_config(&sc, 0.5).unwrap();
+        assert_eq!(cfg.control.wheel_radius_m, 0.12);
+        // The scenario's own controller setting wins over the plant's.
+        assert_eq!(cfg.control.track_m, 0.38);
+        assert_eq!(cfg.control.cruise_speed_mps, 0.5);
+        assert_eq!(cfg.control.max_speed_mps, 0.5);
+        assert!((cfg.vision.speed_gain_mps - 0.5 / 0.9).abs() < 1e-12);
+        assert_eq!(cfg.step.period_s, 0.1);
+        let bad = straight(&["controller.control.bogus=1"]);
+        let e = controller_config(&bad, 0.5).unwrap_err().to_string();
+        assert!(e.contains("bogus"), "{e}");
+    }
+
+    /// The rendered frame, seen through the controller's own vision pipeline, gives back the
+    /// robot's true offset from the tape and its true heading error: the renderer and the
+    /// controller share one camera geometry.
+    #[test]
+    fn vision_reads_back_the_true_offset_and_angle() {
+        use agrinav_controller::pipeline::vision::VisionPipeline;
+        let sc = straight(&["obstacles=[]"]);
+        let cfg = controller_config(&sc, 0.25).unwrap();
+        let model = cfg.vision.camera.model().unwrap().scaled_to(320, 240);
+        let world = sc.world().unwrap();
+        let mut cam = CameraRenderer::new(model, 0.0, 1);
+        let mut vision = VisionPipeline::new(&cfg);
+        for (left_m, heading_deg) in [(0.0f64, 0.0f64), (0.05, 0.0), (-0.04, 0.0), (0.0, 5.0)] {
+            let pose = Pose2 {
+                x_m: 1.0,
+                y_m: left_m,
+                heading_rad: heading_deg.to_radians(),
+            };
+            cam.render(&world, pose, 1.0);
+            let o = vision.process(&cam.frame_view(0)).unwrap();
+            assert!(o.track_found && o.geometry_valid, "{o:?}");
+            // τ_rows is the track line's offset from the robot, + = line on the left: a robot
+            // `left_m` to the left of the tape sees it at −left_m.
+            assert!(
+                (o.lateral_offset_m + left_m).abs() < 0.01,
+                "{left_m}: {o:?}"
+            );
+            // The track direction in the robot frame is minus the heading offset.
+            let want = -heading_deg.to_radians();
+            assert!(
+                (o.track_angle_rad - want).abs() < 0.6f64.to_radians(),
+                "{heading_deg}: {o:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn lidar_blind_and_off_reach_the_controller_as_faults() {
+        use agrinav_controller::step::InputFaults;
+        let sc = straight(&[
+            "camera.enabled=false",
+            "faults=[{kind=\"lidar_off\",start_s=0.0,end_s=1.0}]",
+        ]);
+        let mut sim = Simulation::new(&sc, 0.25, 1).unwrap();
+        sim.step();
+        assert!(sim.outputs().faults.contains(InputFaults::SCAN_MISSING));
+        assert_eq!(sim.outputs().v_mps, 0.0);
+        let sc = straight(&[
+            "camera.enabled=false",
+            "faults=[{kind=\"lidar_blind\",start_s=0.0,end_s=1.0}]",
+        ]);
+        let mut sim = Simulation::new(&sc, 0.25, 1).unwrap();
+        sim.step();
+        assert!(!sim.outputs().faults.contains(InputFaults::SCAN_MISSING));
+        assert!(sim.outputs().obstacles.is_empty());
+    }
 }

@@ -168,7 +168,9 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
         eprint!("{table}");
     } else {
         print!("{table}");
-        println!("wrote {}", a.out.display());
+        if !a.quiet {
+            eprintln!("wrote {}", a.out.display());
+        }
     }
     Ok(if passed {
         std::process::ExitCode::SUCCESS

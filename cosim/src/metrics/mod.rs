@@ -95,15 +95,20 @@ pub struct StepRecord {
     pub cmd_omega_rad_s: f64,
     /// Controller mode label ("track", "avoid", "stop", "fault").
     pub mode: &'static str,
+    /// Why the controller chose that mode (its `Reason`, as written in the CSV).
+    pub reason: &'static str,
     /// True when the controller is following the track (counts for the straight-line spread).
     pub tracking: bool,
     /// Footprint clearance to the nearest obstacle (m; +∞ with none).
     pub clearance_m: f64,
+    /// Nearest valid return of the scan given this step, as measured (noise included; +∞: no
+    /// scan or no return).
+    pub lidar_min_m: f64,
 }
 
 impl StepRecord {
     /// The CSV header matching [`StepRecord::write_csv`].
-    pub const CSV_HEADER: &'static str = "step,t_s,x_m,y_m,heading_deg,station_m,lateral_dev_cm,heading_dev_deg,wheel_left_rpm,wheel_right_rpm,cmd_v_mps,cmd_omega_rad_s,mode,clearance_m";
+    pub const CSV_HEADER: &'static str = "step,t_s,x_m,y_m,heading_deg,station_m,lateral_dev_cm,heading_dev_deg,wheel_left_rpm,wheel_right_rpm,cmd_v_mps,cmd_omega_rad_s,mode,reason,clearance_m,lidar_min_m";
 
     /// Appends one CSV line (fixed decimals, so the same run gives the same bytes).
     pub fn write_csv(&self, out: &mut String) {
@@ -127,8 +132,14 @@ impl StepRecord {
         }
         out.push_str(self.mode);
         out.push(',');
+        out.push_str(self.reason);
+        out.push(',');
         if self.clearance_m.is_finite() {
             push_fixed(out, self.clearance_m, 4);
+        }
+        out.push(',');
+        if self.lidar_min_m.is_finite() {
+            push_fixed(out, self.lidar_min_m, 3);
         }
         out.push('\n');
     }
@@ -377,6 +388,8 @@ mod tests {
             cmd_v_mps: 0.2,
             cmd_omega_rad_s: 0.0,
             mode: if step < 2 { "track" } else { "avoid" },
+            reason: "x",
+            lidar_min_m: f64::INFINITY,
             tracking: step < 2,
             clearance_m: clearance,
         }
@@ -450,6 +463,6 @@ mod tests {
         let cols = StepRecord::CSV_HEADER.split(',').count();
         assert_eq!(out.trim_end().split(',').count(), cols);
         assert!(out.starts_with("3,0.3,0.8000,0.0100,"), "{out}");
-        assert!(out.trim_end().ends_with(",avoid,"), "{out}");
+        assert!(out.trim_end().ends_with(",avoid,x,,"), "{out}");
     }
 }

@@ -277,10 +277,21 @@ impl Track {
     /// so the answer is deterministic. At a vertex joining two edges, the heading is the one of the
     /// edge whose foot point is nearest.
     pub fn project(&self, p: [f64; 2]) -> TrackProjection {
+        self.project_between(p, f64::NEG_INFINITY, f64::INFINITY)
+    }
+
+    /// Like [`Track::project`], but only onto edges that overlap stations `[lo_m, hi_m]`: a robot
+    /// that strays between two alleys of an orchard stays on the alley it was following instead
+    /// of jumping to the nearer one. Falls back to all edges when none overlaps.
+    pub fn project_between(&self, p: [f64; 2], lo_m: f64, hi_m: f64) -> TrackProjection {
+        let overlaps = |e: usize| self.stations_m[e + 1] >= lo_m && self.stations_m[e] <= hi_m;
+        if !(0..self.edge_count()).any(overlaps) {
+            return self.project_between(p, f64::NEG_INFINITY, f64::INFINITY);
+        }
         let mut best_e = 0usize;
         let mut best_d2 = f64::INFINITY;
         let mut best_t = 0.0;
-        for e in 0..self.edge_count() {
+        for e in (0..self.edge_count()).filter(|&e| overlaps(e)) {
             let (a, b) = (self.points[e], self.points[e + 1]);
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
             let len2 = dx * dx + dy * dy;
@@ -371,6 +382,24 @@ mod tests {
         // Inside the turn.
         let q = t.project([1.0 + 0.5 * (0.7f64).sin(), -0.5 + 0.5 * (0.7f64).cos()]);
         assert!(!q.on_straight);
+    }
+
+    #[test]
+    fn windowed_projection_stays_on_its_alley() {
+        // A U: out along y = 0, back along y = 3.
+        let t = Track::from_points(
+            &[[0.0, 0.0], [10.0, 0.0], [10.0, 3.0], [0.0, 3.0]],
+            0.35,
+            BLUE,
+        )
+        .unwrap();
+        let p = [5.0, 1.6];
+        assert!(t.project(p).station_m > 13.0);
+        let near = t.project_between(p, 3.0, 7.0);
+        assert!((near.station_m - 5.0).abs() < 1e-12);
+        assert!((near.left_offset_m - 1.6).abs() < 1e-12);
+        // A window beyond the track falls back to all edges.
+        assert_eq!(t.project_between(p, 100.0, 101.0), t.project(p));
     }
 
     #[test]

@@ -275,7 +275,8 @@ pub struct FaultSpec {
 #[serde(default, deny_unknown_fields)]
 pub struct GoalSpec {
     /// Station along the track (m) the robot's axle centre must pass; ≤ 0 counts back from the
-    /// track's end (the default −0.3 m: 30 cm before the end of the tape).
+    /// track's end. The default, −1.5 m, keeps tape in the camera's view (it looks ~1 m ahead)
+    /// up to the goal, so the track does not "end" under the controller's eyes.
     pub station_m: f64,
     /// The goal only counts within this distance of the centre line (m).
     pub max_offset_m: f64,
@@ -284,7 +285,7 @@ pub struct GoalSpec {
 impl Default for GoalSpec {
     fn default() -> Self {
         GoalSpec {
-            station_m: -0.3,
+            station_m: -1.5,
             max_offset_m: 1.0,
         }
     }

@@ -142,7 +142,7 @@ fn minimal_user_scenario_takes_defaults() {
     assert_eq!(s.period_s, 0.1);
     assert_eq!(s.lidar.beams_per_turn, 3200);
     let t = s.track().unwrap();
-    assert!((s.goal_station_m(&t) - 5.7).abs() < 1e-12);
+    assert!((s.goal_station_m(&t) - 4.5).abs() < 1e-12);
 }
 
 #[test]
