@@ -43,11 +43,6 @@ fn runs(v: &Value) -> &Vec<Value> {
     v["runs"].as_array().expect("runs array")
 }
 
-fn assert_run_ok(r: &Value) {
-    assert_eq!(r["completed"], true, "{r:#}");
-    assert_eq!(r["collided"], false, "{r:#}");
-    assert_eq!(r["passed"], true, "{r:#}");
-}
 
 /// Same seed: byte-identical CSV and JSON. Another seed: different noise (the CSV changes), same
 /// verdict.
