@@ -1,77 +1,12 @@
-//! NOT COMPILED YET. Scenario-behaviour tests of `agrinav sim` that need the wired
-//! `Controller::step` (step branch, not on main when this was written): move this file to
-//! `tests/tests/` once the step that runs the LiDAR and vision pipelines is merged.
-
-use agrinav_tests::agrinav_bin;
-use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Output;
-
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("agrinav-sim-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn sim(args: &[&str], out: &Path) -> Output {
-    let mut cmd = std::process::Command::new(agrinav_bin());
-    cmd.arg("sim").arg("--quiet").arg("--out").arg(out);
-    cmd.args([
-        "--set",
-        "camera.width_px=160",
-        "--set",
-        "camera.height_px=120",
-    ]);
-    cmd.args(args);
-    cmd.output().expect("run agrinav sim")
-}
-
-fn json_of(o: &Output) -> Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-        panic!(
-            "stdout is not JSON ({e}): {}\nstderr: {}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        )
-    })
-}
-
-fn runs(v: &Value) -> &Vec<Value> {
-    v["runs"].as_array().expect("runs array")
-}
+//! NOT COMPILED YET. Scenario-behaviour tests of `agrinav sim` that need `Controller::step`
+//! with the LiDAR and vision pipelines wired in (step branch, not on main when written).
+//! Append these functions to `tests/tests/sim.rs` (they use its helpers `out_dir`, `sim`,
+//! `json_of`, `runs`, `run_with`, `csv_rows`) once that step is merged.
 
 fn assert_run_ok(r: &Value) {
     assert_eq!(r["completed"], true, "{r:#}");
     assert_eq!(r["collided"], false, "{r:#}");
     assert_eq!(r["passed"], true, "{r:#}");
-}
-
-
-
-
-fn run_with(out: &Path, extra: &[&str]) -> Value {
-    let mut args = vec![
-        "six-obstacles",
-        "--json",
-        "--no-plots",
-        "--speed",
-        "0.5",
-        "--set",
-        "track.points=[[0.0,0.0],[5.0,0.0]]",
-        "--set",
-        "duration_s=20",
-    ];
-    args.extend_from_slice(extra);
-    let o = sim(&args, out);
-    json_of(&o)
-}
-
-fn csv_rows(out: &Path) -> Vec<Vec<String>> {
-    let csv = std::fs::read_to_string(out.join("six-obstacles_0.50mps/steps.csv")).unwrap();
-    csv.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(str::to_string).collect())
-        .collect()
 }
 
 /// §5.3 shortened to its first straight and right turn: the robot follows the tape, reaches the

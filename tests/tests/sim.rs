@@ -43,7 +43,6 @@ fn runs(v: &Value) -> &Vec<Value> {
     v["runs"].as_array().expect("runs array")
 }
 
-
 /// Same seed: byte-identical CSV and JSON. Another seed: different noise (the CSV changes), same
 /// verdict.
 #[test]
