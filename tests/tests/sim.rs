@@ -49,14 +49,15 @@ fn runs(v: &Value) -> &Vec<Value> {
 fn same_seed_same_bytes_other_seed_same_verdict() {
     let args = |seed: &'static str| {
         vec![
-            "six-obstacles",
-            "--speed",
-            "0.5",
+            "track",
             "--seed",
             seed,
             "--no-plots",
             "--set",
-            "track.points=[[0.0,0.0],[4.0,0.0]]",
+            "track.pieces=[{straight={length_m=3.5}}]",
+            "--set",
+            // A tube well clear of the path, so the LiDAR's noise shows in the CSV.
+            "obstacles=[{center=[1.5,1.2],diameter_m=0.2}]",
         ]
     };
     let (a, b, c) = (out_dir("seed-a"), out_dir("seed-b"), out_dir("seed-c"));
@@ -64,8 +65,8 @@ fn same_seed_same_bytes_other_seed_same_verdict() {
     let ob = sim(&args("7"), &b);
     let oc = sim(&args("8"), &c);
     let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
-    let csv = "six-obstacles_0.50mps/steps.csv";
-    assert_eq!(read(&a, csv), read(&b, csv));
+    let csv = "track_0.21mps/steps.csv";
+    assert!(read(&a, csv) == read(&b, csv), "same seed, different CSV");
     assert_eq!(read(&a, "summary.json"), read(&b, "summary.json"));
     assert_eq!(oa.stdout, ob.stdout);
     assert_ne!(
