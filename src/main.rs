@@ -34,6 +34,8 @@ enum Command {
     Ros(Box<cli::ros::RosArgs>),
     /// Replay a recorded run (MCAP) through the controller and report differing outputs.
     Replay(cli::replay::ReplayArgs),
+    /// Run scenarios in co-simulation: the paper's experiments by default.
+    Sim(cli::sim::SimArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -57,5 +59,6 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::Rplidar(a) => cli::rplidar::run(a),
         Command::Ros(a) => cli::ros::run(*a),
         Command::Replay(a) => cli::replay::run(a),
+        Command::Sim(a) => cli::sim::run(a),
     }
 }

@@ -9,4 +9,5 @@ pub mod inspect_image;
 pub mod replay;
 pub mod ros;
 pub mod rplidar;
+pub mod sim;
 pub mod step;

@@ -1,0 +1,687 @@
+//! Camera sensor: settings and a renderer of the ground the robot's camera sees — soil with a
+//! texture, the coloured guide track, obstacle and trunk footprints, canopy shadows, a global
+//! lighting gain (a gain of 4 or more saturates the frame: "blinding" light) and seeded noise.
+//!
+//! Geometry comes from the controller's own [`CameraModel`] (the paper's intrinsics and
+//! distortion, Eq. 6–8, scaled to the frame, and the mounting of `[vision.camera]`), so the
+//! renderer and the vision pipeline share one implementation of the camera.
+//!
+//! Cheap by construction: a ground-plane camera with pitch only maps each row of the
+//! *undistorted* image to a straight line on the ground along which the ground point is affine
+//! in the column. So each row is rendered from two ground points: the track band (edge
+//! rectangles and joint discs), footprints and shadows become column intervals, solved in closed
+//! form. A precomputed nearest-neighbour map then applies the lens distortion. Everything is
+//! precomputed at construction; a frame allocates nothing.
+//!
+//! Departures: obstacles and trunks are drawn as their ground footprints, not as upright
+//! solids (the vision pipeline only looks for the track on the ground); there is no sky
+//! (rows at or above the horizon are flat grey).
+
+use super::robot::Pose2;
+use super::world::{ObstacleKind, World};
+use crate::rng::{NoiseRng, stream};
+use agrinav_controller::math::Point2;
+use agrinav_controller::vision::{CameraModel, FrameView, PixelFormat};
+use serde::{Deserialize, Serialize};
+
+/// Camera settings (a scenario's `[camera]` table). Intrinsics, distortion and mounting come
+/// from the controller's `[vision.camera]`, scaled to `width_px` × `height_px`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraParams {
+    /// False: no camera frames (LiDAR-only run).
+    pub enabled: bool,
+    /// Frame width (pixels).
+    pub width_px: u32,
+    /// Frame height (pixels).
+    pub height_px: u32,
+    /// Frames per second (Hz).
+    pub rate_hz: f64,
+    /// Standard deviation of the per-pixel noise (8-bit levels).
+    pub noise_sigma: f64,
+}
+
+impl Default for CameraParams {
+    fn default() -> Self {
+        CameraParams {
+            enabled: true,
+            width_px: 640,
+            height_px: 480,
+            rate_hz: 10.0,
+            noise_sigma: 3.0,
+        }
+    }
+}
+
+impl CameraParams {
+    /// Checks every field's range (errors name `camera.<field>`).
+    pub fn validate(&self) -> Result<(), crate::scenario::ScenarioError> {
+        let bad = |f: &str, r: String| {
+            Err(crate::scenario::ScenarioError::Invalid {
+                field: format!("camera.{f}"),
+                reason: r,
+            })
+        };
+        if !(8..=8192).contains(&self.width_px) {
+            return bad(
+                "width_px",
+                format!("must be in [8, 8192], got {}", self.width_px),
+            );
+        }
+        if !(8..=8192).contains(&self.height_px) {
+            return bad(
+                "height_px",
+                format!("must be in [8, 8192], got {}", self.height_px),
+            );
+        }
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 1000.0) {
+            return bad(
+                "rate_hz",
+                format!("must be in (0, 1000], got {}", self.rate_hz),
+            );
+        }
+        if !(self.noise_sigma.is_finite() && (0.0..=100.0).contains(&self.noise_sigma)) {
+            return bad(
+                "noise_sigma",
+                format!("must be in [0, 100], got {}", self.noise_sigma),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Colour of rows that do not see the ground.
+const HORIZON_RGB: [u8; 3] = [170, 175, 180];
+/// Colour of obstacle footprints (the paper's grey tubes).
+const OBSTACLE_RGB: [u8; 3] = [70, 70, 75];
+/// Colour of trunk footprints.
+const TRUNK_RGB: [u8; 3] = [60, 45, 30];
+/// Marker for output pixels the lens map sends nowhere.
+const NO_SOURCE: u32 = u32::MAX;
+
+/// Ground line of one undistorted row: robot-frame ground point at the first column and its
+/// change per column.
+#[derive(Debug, Clone, Copy)]
+struct RowGeom {
+    p0: [f64; 2],
+    du: [f64; 2],
+}
+
+/// Pixel classes of a rendered row.
+#[derive(Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+enum Class {
+    Ground = 0,
+    Track = 1,
+    Obstacle = 2,
+    Trunk = 3,
+}
+
+/// The camera renderer, sized once for one camera model.
+#[derive(Debug, Clone)]
+pub struct CameraRenderer {
+    model: CameraModel,
+    noise_sigma: f64,
+    /// Undistorted virtual image: origin (pixel coordinates of its (0, 0)) and size.
+    virt_u0: i64,
+    virt_v0: i64,
+    virt_w: usize,
+    virt_h: usize,
+    rows: Vec<Option<RowGeom>>,
+    /// For each output pixel, the index of its source pixel in the virtual image.
+    remap: Vec<u32>,
+    virt: Vec<u8>,
+    class_row: Vec<u8>,
+    shade_row: Vec<f32>,
+    /// Noise offset for one random byte: the 256 quantiles of N(0, σ²) (inverse CDF).
+    noise_lut: [i16; 256],
+    /// Texture multipliers (256 = 1.0) of a 256 × 256 tile of cells, for the last contrast used.
+    texture: Vec<u16>,
+    texture_contrast: f64,
+    shade_fixed: Vec<u32>,
+    rng: NoiseRng,
+    frame: Vec<u8>,
+}
+
+/// Column interval `[lo, hi]` (real) where `c0 + u·c1` lies in `[lo_v, hi_v]`.
+fn affine_interval(c0: f64, c1: f64, lo_v: f64, hi_v: f64) -> Option<(f64, f64)> {
+    if c1.abs() < 1e-15 {
+        return (c0 >= lo_v && c0 <= hi_v).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let (a, b) = ((lo_v - c0) / c1, (hi_v - c0) / c1);
+    Some(if a <= b { (a, b) } else { (b, a) })
+}
+
+/// Column interval where `|a + u·b − c| ≤ r` (a disc on the row's ground line).
+fn disc_interval(a: [f64; 2], b: [f64; 2], c: [f64; 2], r: f64) -> Option<(f64, f64)> {
+    let d = [a[0] - c[0], a[1] - c[1]];
+    let qa = b[0] * b[0] + b[1] * b[1];
+    let qb = 2.0 * (d[0] * b[0] + d[1] * b[1]);
+    let qc = d[0] * d[0] + d[1] * d[1] - r * r;
+    if qa < 1e-18 {
+        return (qc <= 0.0).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let disc = qb * qb - 4.0 * qa * qc;
+    if disc < 0.0 {
+        return None;
+    }
+    let s = disc.sqrt();
+    Some(((-qb - s) / (2.0 * qa), (-qb + s) / (2.0 * qa)))
+}
+
+/// Integer columns `[first, last)` of a real interval clipped to `[0, width)`.
+fn columns(iv: (f64, f64), width: usize) -> (usize, usize) {
+    let lo = iv.0.max(0.0).ceil();
+    let hi = (iv.1.min(width as f64 - 1.0)).floor();
+    if hi < lo {
+        (0, 0)
+    } else {
+        (lo as usize, hi as usize + 1)
+    }
+}
+
+/// A fixed pseudo-random value in [0, 1) for a texture cell (the texture is part of the world,
+/// the same in every frame: a hash, not the noise stream).
+fn cell_hash(ix: i64, iy: i64) -> f32 {
+    let mut h = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    h ^= h >> 29;
+    h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h ^= h >> 32;
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+/// Inverse of the standard normal CDF (Acklam's rational approximation, |error| < 1.2e-9).
+fn inverse_normal_cdf(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.38357751867269e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let pl = 0.02425;
+    if p < pl {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - pl {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -inverse_normal_cdf(1.0 - p)
+    }
+}
+
+/// 256 noise offsets whose distribution is N(0, σ²) sampled at its quantiles, rescaled so the
+/// table's own standard deviation is exactly σ (one random byte per channel).
+fn noise_table(sigma: f64) -> [i16; 256] {
+    let q: Vec<f64> = (0..256)
+        .map(|i| inverse_normal_cdf((i as f64 + 0.5) / 256.0))
+        .collect();
+    let sd = (q.iter().map(|v| v * v).sum::<f64>() / 256.0).sqrt();
+    let mut t = [0i16; 256];
+    for (k, v) in q.iter().enumerate() {
+        t[k] = (v / sd * sigma).round().clamp(-255.0, 255.0) as i16;
+    }
+    t
+}
+
+impl CameraRenderer {
+    /// A renderer for `model` (already scaled to the frame size), with per-pixel noise of
+    /// `noise_sigma` levels drawn from the camera stream of `seed`.
+    pub fn new(model: CameraModel, noise_sigma: f64, seed: u64) -> Self {
+        let (w, h) = (model.width_px as usize, model.height_px as usize);
+        let und = model.undistorted();
+        // Where each output pixel's ray lands in the undistorted image.
+        let mut src = Vec::with_capacity(w * h);
+        let (mut umin, mut umax, mut vmin, mut vmax) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
+        let margin = (w.max(h) / 2) as i64;
+        for v in 0..h {
+            for u in 0..w {
+                let s = model
+                    .pixel_to_normalized(u as f64, v as f64)
+                    .map(|(x, y)| und.normalized_to_pixel(x, y))
+                    .filter(|(uu, vv)| uu.is_finite() && vv.is_finite())
+                    .map(|(uu, vv)| (uu.round() as i64, vv.round() as i64))
+                    .filter(|(uu, vv)| {
+                        *uu >= -margin
+                            && *uu < w as i64 + margin
+                            && *vv >= -margin
+                            && *vv < h as i64 + margin
+                    });
+                if let Some((uu, vv)) = s {
+                    umin = umin.min(uu);
+                    umax = umax.max(uu);
+                    vmin = vmin.min(vv);
+                    vmax = vmax.max(vv);
+                }
+                src.push(s);
+            }
+        }
+        if umin > umax {
+            (umin, umax, vmin, vmax) = (0, 0, 0, 0);
+        }
+        let (virt_w, virt_h) = ((umax - umin + 1) as usize, (vmax - vmin + 1) as usize);
+        let remap = src
+            .iter()
+            .map(|s| match s {
+                Some((uu, vv)) => ((vv - vmin) as usize * virt_w + (uu - umin) as usize) as u32,
+                None => NO_SOURCE,
+            })
+            .collect();
+        // The ground line of each virtual row, from two columns far apart (exactly affine).
+        let span = (virt_w.max(2) - 1) as f64;
+        let rows = (0..virt_h)
+            .map(|r| {
+                let v = (vmin + r as i64) as f64;
+                let a = und.pixel_to_ground(umin as f64, v)?;
+                let b = und.pixel_to_ground(umin as f64 + span, v)?;
+                Some(RowGeom {
+                    p0: [a.x, a.y],
+                    du: [(b.x - a.x) / span, (b.y - a.y) / span],
+                })
+            })
+            .collect();
+        let noise_lut = noise_table(noise_sigma);
+        CameraRenderer {
+            model,
+            noise_sigma,
+            virt_u0: umin,
+            virt_v0: vmin,
+            virt_w,
+            virt_h,
+            rows,
+            remap,
+            virt: vec![0; virt_w * virt_h * 3],
+            class_row: vec![0; virt_w],
+            shade_row: vec![1.0; virt_w],
+            noise_lut,
+            texture: Vec::new(),
+            texture_contrast: f64::NAN,
+            shade_fixed: vec![256; virt_w],
+            rng: NoiseRng::new(seed, stream::CAMERA),
+            frame: vec![0; w * h * 3],
+        }
+    }
+
+    /// The camera model frames are rendered with.
+    pub fn model(&self) -> &CameraModel {
+        &self.model
+    }
+
+    /// Origin of the undistorted virtual image in pixel coordinates (diagnostics).
+    pub fn virtual_origin_px(&self) -> (i64, i64) {
+        (self.virt_u0, self.virt_v0)
+    }
+
+    /// The last rendered frame (RGB8, tightly packed).
+    pub fn frame_bytes(&self) -> &[u8] {
+        &self.frame
+    }
+
+    /// A view of the last rendered frame stamped `stamp_us`.
+    pub fn frame_view(&self, stamp_us: i64) -> FrameView<'_> {
+        FrameView {
+            stamp_us,
+            width: self.model.width_px,
+            height: self.model.height_px,
+            stride_bytes: self.model.width_px as usize * 3,
+            format: PixelFormat::Rgb8,
+            data: &self.frame,
+        }
+    }
+
+    /// Renders what the camera sees from a robot at `robot` in `world` with a lighting `gain`
+    /// (1 = nominal) into the internal frame buffer.
+    pub fn render(&mut self, world: &World, robot: Pose2, gain: f64) {
+        let (s, c) = robot.heading_rad.sin_cos();
+        let to_world = |p: [f64; 2]| {
+            [
+                robot.x_m + c * p[0] - s * p[1],
+                robot.y_m + s * p[0] + c * p[1],
+            ]
+        };
+        let rot = |d: [f64; 2]| [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+        let w = self.virt_w;
+        let track = &world.track;
+        let half = 0.5 * track.width_m;
+        let pts = track.points();
+        let ground = world.ground;
+        let cell = ground.texture_cell_m.max(1e-6);
+        if self.texture_contrast != ground.texture_contrast {
+            self.texture_contrast = ground.texture_contrast;
+            let c = ground.texture_contrast;
+            self.texture = (0..256 * 256)
+                .map(|i| {
+                    let t = cell_hash((i % 256) as i64, (i / 256) as i64) as f64;
+                    (256.0 * (1.0 + c * (2.0 * t - 1.0))).clamp(0.0, 1023.0) as u16
+                })
+                .collect();
+        }
+        let bases = [ground.rgb, track.rgb, OBSTACLE_RGB, TRUNK_RGB];
+        // 256 = gain 1; at most 64 (everything saturates long before).
+        let gain_fixed = (gain.clamp(0.0, 64.0) * 256.0) as u64;
+        let gain = gain.max(0.0) as f32;
+        for r in 0..self.virt_h {
+            let out = &mut self.virt[r * w * 3..(r + 1) * w * 3];
+            let Some(geom) = self.rows[r] else {
+                for px in out.chunks_exact_mut(3) {
+                    px.copy_from_slice(&HORIZON_RGB.map(|v| (v as f32 * gain).min(255.0) as u8));
+                }
+                continue;
+            };
+            let a = to_world(geom.p0);
+            let b = rot(geom.du);
+            let e = [a[0] + b[0] * (w - 1) as f64, a[1] + b[1] * (w - 1) as f64];
+            let (bx0, bx1) = (a[0].min(e[0]), a[0].max(e[0]));
+            let (by0, by1) = (a[1].min(e[1]), a[1].max(e[1]));
+            let near = |p: [f64; 2], q: [f64; 2], pad: f64| {
+                p[0].max(q[0]) >= bx0 - pad
+                    && p[0].min(q[0]) <= bx1 + pad
+                    && p[1].max(q[1]) >= by0 - pad
+                    && p[1].min(q[1]) <= by1 + pad
+            };
+            self.class_row.fill(Class::Ground as u8);
+            self.shade_row.fill(1.0);
+            // Track band: one rectangle per edge, one disc per joint.
+            for k in 0..pts.len() - 1 {
+                let (p, q) = (pts[k], pts[k + 1]);
+                if !near(p, q, half) {
+                    continue;
+                }
+                let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                let len = dx.hypot(dy);
+                let (tx, ty) = (dx / len, dy / len);
+                let (ax, ay) = (a[0] - p[0], a[1] - p[1]);
+                let along = affine_interval(ax * tx + ay * ty, b[0] * tx + b[1] * ty, 0.0, len);
+                let across =
+                    affine_interval(-ax * ty + ay * tx, -b[0] * ty + b[1] * tx, -half, half);
+                if let (Some(i1), Some(i2)) = (along, across) {
+                    let (lo, hi) = columns((i1.0.max(i2.0), i1.1.min(i2.1)), w);
+                    self.class_row[lo..hi].fill(Class::Track as u8);
+                }
+                if k > 0
+                    && let Some(iv) = disc_interval(a, b, p, half)
+                {
+                    let (lo, hi) = columns(iv, w);
+                    self.class_row[lo..hi].fill(Class::Track as u8);
+                }
+            }
+            for o in &world.obstacles {
+                let Some(d) = o.diameter_m() else { continue };
+                if !near(o.center, o.center, 0.5 * d) {
+                    continue;
+                }
+                if let Some(iv) = disc_interval(a, b, o.center, 0.5 * d) {
+                    let (lo, hi) = columns(iv, w);
+                    let cls = if o.kind == ObstacleKind::Trunk {
+                        Class::Trunk
+                    } else {
+                        Class::Obstacle
+                    };
+                    self.class_row[lo..hi].fill(cls as u8);
+                }
+            }
+            for sh in &world.shadows {
+                if !near(sh.center, sh.center, sh.radius_m) {
+                    continue;
+                }
+                if let Some(iv) = disc_interval(a, b, sh.center, sh.radius_m) {
+                    let (lo, hi) = columns(iv, w);
+                    for v in &mut self.shade_row[lo..hi] {
+                        *v *= sh.brightness as f32;
+                    }
+                }
+            }
+            for (f, v) in self.shade_fixed.iter_mut().zip(&self.shade_row) {
+                *f = (*v * 256.0) as u32;
+            }
+            // Texture cells along the row in 32.32 fixed point: the ground point is affine in u.
+            let scale = 4_294_967_296.0 / cell;
+            let (mut fx, mut fy) = ((a[0] * scale) as i128, (a[1] * scale) as i128);
+            let (dfx, dfy) = ((b[0] * scale) as i128, (b[1] * scale) as i128);
+            for (u, px) in out.chunks_exact_mut(3).enumerate() {
+                let ix = ((fx >> 32) as i64 & 255) as usize;
+                let iy = ((fy >> 32) as i64 & 255) as usize;
+                fx += dfx;
+                fy += dfy;
+                let class = self.class_row[u] as usize;
+                let mut m = self.texture[iy * 256 + ix] as u64;
+                if class == Class::Track as usize {
+                    // Tape is smoother than soil: half the texture.
+                    m = (m + 256) >> 1;
+                }
+                let k = m * self.shade_fixed[u] as u64 * gain_fixed;
+                let base = &bases[class];
+                px[0] = ((base[0] as u64 * k) >> 24).min(255) as u8;
+                px[1] = ((base[1] as u64 * k) >> 24).min(255) as u8;
+                px[2] = ((base[2] as u64 * k) >> 24).min(255) as u8;
+            }
+        }
+        // Lens distortion (nearest neighbour).
+        for (i, px) in self.frame.chunks_exact_mut(3).enumerate() {
+            let src = self.remap[i];
+            if src == NO_SOURCE {
+                px.copy_from_slice(&[0, 0, 0]);
+            } else {
+                let j = src as usize * 3;
+                px.copy_from_slice(&self.virt[j..j + 3]);
+            }
+        }
+        // Noise: one random byte per channel, mapped through the N(0, σ²) quantile table.
+        if self.noise_sigma > 0.0 {
+            for chunk in self.frame.chunks_mut(8) {
+                let mut bits = self.rng.next_u64();
+                for b in chunk {
+                    let v = *b as i32 + self.noise_lut[(bits & 0xFF) as usize] as i32;
+                    *b = v.clamp(0, 255) as u8;
+                    bits >>= 8;
+                }
+            }
+        }
+    }
+
+    /// The robot-frame ground point seen at output pixel (u, v), through the same model.
+    pub fn pixel_to_ground(&self, u: f64, v: f64) -> Option<Point2> {
+        self.model.pixel_to_ground(u, v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::track::Track;
+    use crate::plant::world::{Ground, Obstacle, Shadow};
+    use agrinav_controller::vision::camera::Mounting;
+
+    const BLUE: [u8; 3] = [40, 90, 200];
+
+    fn model(w: u32, h: u32) -> CameraModel {
+        CameraModel::paper(Mounting {
+            height_m: 0.5,
+            pitch_rad: 30f64.to_radians(),
+            x_m: 0.15,
+            y_m: 0.0,
+        })
+        .scaled_to(w, h)
+    }
+
+    fn world() -> World {
+        World {
+            track: Track::from_points(&[[-1.0, 0.0], [20.0, 0.0]], 0.35, BLUE).unwrap(),
+            obstacles: vec![],
+            shadows: vec![],
+            ground: Ground {
+                texture_contrast: 0.0,
+                ..Ground::default()
+            },
+        }
+    }
+
+    fn px(r: &CameraRenderer, u: usize, v: usize) -> [u8; 3] {
+        let w = r.model().width_px as usize;
+        let i = (v * w + u) * 3;
+        let f = r.frame_bytes();
+        [f[i], f[i + 1], f[i + 2]]
+    }
+
+    /// Pixels just inside and just outside the projected tape edges have the tape's and the
+    /// soil's colour: the renderer and the controller's camera model agree on the geometry.
+    #[test]
+    fn track_edges_land_where_the_camera_model_projects_them() {
+        let m = model(640, 480);
+        let mut r = CameraRenderer::new(m, 0.0, 1);
+        r.render(&world(), Pose2::default(), 1.0);
+        let mut checked = 0;
+        for x_m in [0.7, 0.9, 1.2] {
+            for (y_m, inside) in [
+                (0.16, true),
+                (-0.16, true),
+                (0.19, false),
+                (-0.19, false),
+                (0.0, true),
+            ] {
+                let Some((u, v)) = m.ground_to_pixel(Point2::new(x_m, y_m)) else {
+                    continue;
+                };
+                if u < 0.0 || v < 0.0 || u >= 639.0 || v >= 479.0 {
+                    continue;
+                }
+                let c = px(&r, u.round() as usize, v.round() as usize);
+                let want = if inside { BLUE } else { world().ground.rgb };
+                assert_eq!(c, want, "ground ({x_m}, {y_m}) at pixel ({u:.1}, {v:.1})");
+                checked += 1;
+            }
+        }
+        assert!(checked >= 10, "{checked}");
+    }
+
+    #[test]
+    fn moving_the_robot_left_moves_the_track_right() {
+        let m = model(320, 240);
+        let mut r = CameraRenderer::new(m, 0.0, 1);
+        let centroid = |r: &CameraRenderer| {
+            let (mut sum, mut n) = (0.0, 0.0);
+            for u in 0..320 {
+                if px(r, u, 200) == BLUE {
+                    sum += u as f64;
+                    n += 1.0;
+                }
+            }
+            sum / n
+        };
+        r.render(&world(), Pose2::default(), 1.0);
+        let c0 = centroid(&r);
+        r.render(
+            &world(),
+            Pose2 {
+                y_m: 0.05,
+                ..Pose2::default()
+            },
+            1.0,
+        );
+        let c1 = centroid(&r);
+        assert!(c1 > c0 + 5.0, "{c0} -> {c1}");
+        // Turned left (CCW), the track also appears to the right.
+        r.render(
+            &world(),
+            Pose2 {
+                heading_rad: 0.1,
+                ..Pose2::default()
+            },
+            1.0,
+        );
+        assert!(centroid(&r) > c0 + 5.0);
+    }
+
+    #[test]
+    fn shadows_footprints_and_blinding_light() {
+        let m = model(160, 120);
+        let mut w = world();
+        let centre = m.pixel_to_ground(80.0, 60.0).unwrap();
+        w.obstacles
+            .push(Obstacle::cylinder(ObstacleKind::Obstacle, [centre.x, 0.0], 0.1).unwrap());
+        w.shadows.push(Shadow {
+            center: [centre.x, -0.23],
+            radius_m: 0.04,
+            brightness: 0.5,
+        });
+        let mut r = CameraRenderer::new(m, 0.0, 1);
+        r.render(&w, Pose2::default(), 1.0);
+        assert_eq!(px(&r, 80, 60), OBSTACLE_RGB);
+        let (us, vs) = m.ground_to_pixel(Point2::new(centre.x, -0.23)).unwrap();
+        assert!(us > 0.0 && us < 159.0, "{us}");
+        let g = w.ground.rgb;
+        let half = [g[0] / 2, g[1] / 2, g[2] / 2];
+        let got = px(&r, us.round() as usize, vs.round() as usize);
+        for k in 0..3 {
+            assert!(
+                (got[k] as i32 - half[k] as i32).abs() <= 1,
+                "{got:?} vs {half:?}"
+            );
+        }
+        r.render(&w, Pose2::default(), 6.0);
+        let white = r.frame_bytes().iter().filter(|&&b| b == 255).count();
+        assert!(white as f64 > 0.6 * r.frame_bytes().len() as f64, "{white}");
+    }
+
+    #[test]
+    fn noise_is_seeded_and_has_the_requested_spread() {
+        let m = model(160, 120);
+        let render = |seed, sigma| {
+            let mut r = CameraRenderer::new(m, sigma, seed);
+            r.render(&world(), Pose2::default(), 1.0);
+            r.frame_bytes().to_vec()
+        };
+        let clean = render(1, 0.0);
+        let a = render(5, 4.0);
+        assert_eq!(a, render(5, 4.0));
+        assert_ne!(a, render(6, 4.0));
+        let diffs: Vec<f64> = a
+            .iter()
+            .zip(&clean)
+            .map(|(x, y)| *x as f64 - *y as f64)
+            .collect();
+        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+        let sd =
+            (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / diffs.len() as f64).sqrt();
+        assert!(mean.abs() < 0.1, "{mean}");
+        assert!((sd - 4.0).abs() < 0.3, "{sd}");
+    }
+
+    #[test]
+    fn frame_view_is_valid_rgb8() {
+        let r = CameraRenderer::new(model(64, 48), 1.0, 1);
+        let f = r.frame_view(42);
+        assert_eq!(f.validate(), Ok(()));
+        assert_eq!(
+            (f.width, f.height, f.stamp_us, f.format),
+            (64, 48, 42, PixelFormat::Rgb8)
+        );
+    }
+}
