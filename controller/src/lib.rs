@@ -14,11 +14,13 @@
 pub mod cluster;
 pub mod config;
 pub mod control;
+pub mod ffi;
 pub mod geometry;
 pub mod lidar;
 pub mod math;
 pub mod pipeline;
 pub mod planner;
+pub mod step;
 pub mod vision;
 
 pub use config::{Config, ConfigError};

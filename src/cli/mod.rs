@@ -5,3 +5,5 @@ pub mod common;
 pub mod config;
 pub mod inspect;
 pub mod inspect_image;
+pub mod rplidar;
+pub mod step;

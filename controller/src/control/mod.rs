@@ -1,7 +1,9 @@
 //! Robot geometry, heading law (Eq. 13-18), differential drive, paper §3.3.2.
 
+pub mod arbiter;
 pub mod drive;
 pub mod heading;
+pub mod safety;
 
 pub use drive::{WheelSpeeds, wheel_speeds};
 
