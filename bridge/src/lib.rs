@@ -6,7 +6,7 @@
 //! messages; no algorithm lives here.
 //!
 //! * [`rplidar`]: RPLIDAR S2 serial protocol and driver → `Scan`.
-//! * [`lcm`]: liblcm 1.3.1 through bindgen, event logs, bot_core → controller inputs, the LCM node.
+//! * [`lcm`]: liblcm through bindgen, LCM event logs, the LCM node.
 
 pub mod lcm;
 pub mod rplidar;
