@@ -98,7 +98,7 @@ def main():
     scan = bot_core.planar_lidar_t()
     scan.rad0, scan.radstep = -math.pi, 2 * math.pi / BEAMS
     scan.nranges = BEAMS
-    scan.ranges = [1.2 if 0.05 <= scan.rad0 + k * scan.radstep <= 0.20 else 6.0 for k in range(BEAMS)]
+    scan.ranges = [1.2 if 0.05 <= scan.rad0 + k * scan.radstep <= 0.45 else 6.0 for k in range(BEAMS)]
     scan.nintensities, scan.intensities = 0, []
     img = bot_core.image_t()
     img.width, img.height, img.row_stride = 640, 480, 640 * 3

@@ -28,6 +28,8 @@ enum Command {
     Step(cli::step::StepArgs),
     /// Talk to an RPLIDAR S2 on a serial port: device info, scans.
     Rplidar(cli::rplidar::RplidarArgs),
+    /// Run the controller as an LCM node (bot_core scans/images in, agrinav command/status out).
+    Lcm(cli::lcm::LcmArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -48,5 +50,6 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::CalibrateLidar(a) => cli::calibrate::run(a),
         Command::Step(a) => cli::step::run(a),
         Command::Rplidar(a) => cli::rplidar::run(a),
+        Command::Lcm(a) => cli::lcm::run(a),
     }
 }

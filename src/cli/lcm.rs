@@ -1,8 +1,8 @@
 //! `agrinav lcm`: the controller as an LCM node (Debian liblcm 1.3.1).
 
 use crate::cli::common::load_config;
-use agrinav_bridge::lcm::node::{Channels, Node, NodeOptions, shutdown_on_signals};
 use agrinav_bridge::lcm::Lcm;
+use agrinav_bridge::lcm::node::{Channels, Node, NodeOptions, shutdown_on_signals};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 

@@ -5,5 +5,6 @@ pub mod common;
 pub mod config;
 pub mod inspect;
 pub mod inspect_image;
+pub mod lcm;
 pub mod rplidar;
 pub mod step;

@@ -37,8 +37,8 @@ def scan_msg(bot_core, i):
     ranges = []
     for k in range(N_BEAMS):
         a = m.rad0 + k * m.radstep
-        # One post-like obstacle 1.2 m ahead, slightly left; open field (6 m) elsewhere.
-        ranges.append(1.2 if 0.05 <= a <= 0.20 else 6.0)
+        # One 0.5 m wide obstacle 1.2 m ahead, slightly left; open field (6 m) elsewhere.
+        ranges.append(1.2 if 0.05 <= a <= 0.45 else 6.0)
     m.nranges, m.ranges = N_BEAMS, ranges
     m.nintensities, m.intensities = 0, []
     return m

@@ -7,8 +7,6 @@
 pub mod convert;
 pub mod eventlog;
 mod ffi;
-// Needs `agrinav_controller::step` (the step component); enabled once it is on main.
-#[cfg(feature = "node")]
 pub mod node;
 pub mod transport;
 

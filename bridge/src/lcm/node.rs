@@ -524,9 +524,12 @@ pub fn shutdown_on_signals() -> std::io::Result<std::sync::Arc<AtomicBool>> {
 mod tests {
     use super::*;
 
+    /// (channel, bytes) of every agrinav output seen on the memq instance.
+    type Seen = Rc<RefCell<Vec<(String, Vec<u8>)>>>;
+
     struct Rig {
         node: Node,
-        got: Rc<RefCell<Vec<(String, Vec<u8>)>>>,
+        got: Seen,
     }
 
     fn rig() -> Rig {

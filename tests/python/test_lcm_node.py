@@ -1,4 +1,3 @@
-# Renamed to test_lcm_node.py when `agrinav lcm` is wired (needs the step component on main).
 """Real-peer tests of `agrinav lcm` on udpm inside a private network namespace (`unshare -n`,
 lo up, 224.0.0.0/4 routed to lo, `?ttl=0&recv_buf_size=4194304`): a Python publisher and
 subscriber (PyPI lcm, Debian `lcm-gen -p` types from lcm-types/lcm), lcm-logger recording the
@@ -54,10 +53,10 @@ def test_agrinav_answers_python_scans_with_commands_python_decodes(session):
     assert len(cmds) >= 25, len(cmds)
     during = [o for o in obstacles if live["t_start"] + 0.3 < o["t"] < live["t_scans_end"]]
     assert during, "no obstacle lists while scans flowed"
-    # The post 1.2 m ahead, slightly left, is found in every step that saw scans.
+    # The obstacle 1.2 m ahead, slightly left, is found in every step that saw scans.
     for o in during:
         assert o["msg"]["scan_utime"] >= 1_700_000_000_000_000
-        near = [ob for ob in o["msg"]["obstacles"] if 1.0 < ob[0] < 1.6 and 0.0 < ob[1] < 0.4]
+        near = [ob for ob in o["msg"]["obstacles"] if 1.0 < ob[0] < 1.3 and 0.1 < ob[1] < 0.5]
         assert near, o["msg"]
     # Wheel speeds are consistent with the differential drive: left < right when turning left.
     for c in cmds:
@@ -97,8 +96,10 @@ def test_logplayer_replay_gives_the_same_outputs(session):
     assert replay["rc"] == 0, replay["stderr"]
 
     def steady(result):
+        # Steps from the 4th scan on whose scan was fresh (no SCAN_STALE / SCAN_MISSING fault).
+        fresh = {s["msg"]["utime"] for s in of(result, "AGRINAV_STATUS") if s["msg"]["input_faults"] & (4 | 8) == 0}
         return [o["msg"]["obstacles"] for o in of(result, "AGRINAV_OBSTACLES")
-                if result["t_start"] + 0.5 < o["t"] < result["t_scans_end"] - 0.05]
+                if o["msg"]["scan_utime"] >= 1_700_000_000_300_000 and o["msg"]["utime"] in fresh]
 
     live_obs, replay_obs = steady(live), steady(replay)
     assert live_obs and replay_obs
@@ -106,11 +107,12 @@ def test_logplayer_replay_gives_the_same_outputs(session):
     assert {json.dumps(o) for o in replay_obs} == {json.dumps(o) for o in live_obs}
     # And they are what the live session logged on AGRINAV_OBSTACLES.
     assert {json.dumps(o) for o in live_obs} <= {json.dumps(o) for o in replay["logged_obstacles"]}
-    # Commands: the same steady-state mode and speeds.
     def last_cmd(result):
-        cs = [c["msg"] for c in of(result, "AGRINAV_CMD") if c["t"] < result["t_scans_end"] - 0.05]
-        return cs[-1]
+        fresh = {s["msg"]["utime"] for s in of(result, "AGRINAV_STATUS") if s["msg"]["input_faults"] & (4 | 8) == 0}
+        return [c["msg"] for c in of(result, "AGRINAV_CMD") if c["msg"]["utime"] in fresh][-1]
 
     a, b = last_cmd(live), last_cmd(replay)
+    # Commands: the same mode and speed. The yaw rate is not compared: the heading law runs on
+    # the real time between steps (wall-clock jitter, live vs replayed), so it differs run to run.
     assert a["mode"] == b["mode"]
-    assert a["v"] == pytest.approx(b["v"], abs=1e-9) and a["w"] == pytest.approx(b["w"], abs=1e-9)
+    assert a["v"] == pytest.approx(b["v"], abs=1e-9)
