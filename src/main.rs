@@ -20,6 +20,8 @@ struct Args {
 enum Command {
     /// Print or check the controller configuration.
     Config(cli::config::ConfigArgs),
+    /// Package the controller as an FMI 2.0/3.0 FMU, or run FMUs with agrinav's FMI master.
+    Fmu(cli::fmu::FmuArgs),
     /// Run one controller stage on a file and print what it computed (JSON).
     Inspect(cli::inspect::InspectArgs),
     /// Estimate the LiDAR pose on the robot from calibration targets (Eq. 4).
@@ -46,6 +48,7 @@ fn main() -> std::process::ExitCode {
 fn run(args: Args) -> Result<std::process::ExitCode> {
     match args.command {
         Command::Config(a) => cli::config::run(a),
+        Command::Fmu(a) => cli::fmu::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
         Command::CalibrateLidar(a) => cli::calibrate::run(a),
         Command::Step(a) => cli::step::run(a),

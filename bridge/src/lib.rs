@@ -7,6 +7,8 @@
 //!
 //! * [`rplidar`]: RPLIDAR S2 serial protocol and driver → `Scan`.
 //! * [`lcm`]: liblcm through bindgen, LCM event logs, the LCM node.
+//! * [`ros1`]: the ROS 1 node, message conversions and the ROS ↔ LCM field mapping.
 
 pub mod lcm;
+pub mod ros1;
 pub mod rplidar;

@@ -3,6 +3,7 @@
 pub mod calibrate;
 pub mod common;
 pub mod config;
+pub mod fmu;
 pub mod inspect;
 pub mod inspect_image;
 pub mod lcm;
