@@ -36,6 +36,8 @@ enum Command {
     Replay(cli::replay::ReplayArgs),
     /// Run scenarios in co-simulation: the paper's experiments by default.
     Sim(cli::sim::SimArgs),
+    /// Run the controller as an LCM node (bot_core scans/images in, agrinav command/status out).
+    Lcm(cli::lcm::LcmArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -60,5 +62,6 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::Ros(a) => cli::ros::run(*a),
         Command::Replay(a) => cli::replay::run(a),
         Command::Sim(a) => cli::sim::run(a),
+        Command::Lcm(a) => cli::lcm::run(a),
     }
 }

@@ -6,6 +6,7 @@ pub mod config;
 pub mod fmu;
 pub mod inspect;
 pub mod inspect_image;
+pub mod lcm;
 pub mod replay;
 pub mod ros;
 pub mod rplidar;
