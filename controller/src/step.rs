@@ -311,6 +311,11 @@ pub struct StepState {
     pub heading_at_scan_rad: f64,
     /// β_rows of the newest frame with track geometry, in the odometry frame (rad).
     pub track_angle_odom_rad: Option<f64>,
+    /// The last β_rows ever seen, in the odometry frame (rad): kept when the track leaves the
+    /// view (as it does while the robot swerves round an obstacle), so that the avoidance
+    /// planner keeps aiming along the track instead of along wherever the robot points now.
+    #[serde(default)]
+    pub last_track_angle_odom_rad: Option<f64>,
     /// τ_rows of that frame (m, + = track centre line on the left).
     pub track_offset_m: f64,
     /// Yaw rate commanded last step (rad/s), the fallback for Eq. (14) without odometry.
@@ -582,6 +587,7 @@ impl Controller {
         let target_rad = self
             .state
             .track_angle_odom_rad
+            .or(self.state.last_track_angle_odom_rad)
             .map_or(0.0, |b| wrap_angle_rad(b - heading));
         let req = PlannerRequest {
             target_rad,
@@ -638,6 +644,7 @@ impl Controller {
         };
         if o.track_found && o.geometry_valid {
             st.track_angle_odom_rad = Some(wrap_angle_rad(st.heading_rad + o.track_angle_rad));
+            st.last_track_angle_odom_rad = st.track_angle_odom_rad;
             st.track_offset_m = o.lateral_offset_m;
         } else if !o.track_found {
             st.track_angle_odom_rad = None;

@@ -3,7 +3,7 @@
 use super::PlannerConfig;
 use super::histogram::{InflatedObstacle, PolarHistogram};
 use crate::math::{Real, wrap_angle_rad};
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::PI;
 
 /// A run of passable sectors, robot frame: from `start_rad` counter-clockwise to `end_rad`
 /// (`start_rad` in (−π, π], `end_rad` = `start_rad` + the width, so it may exceed π). A full
@@ -61,9 +61,11 @@ pub fn vfh_cost(cfg: &PlannerConfig, c: Real, target: Real, previous: Option<Rea
 }
 
 /// Speed law (the paper gives none): `v = cruise · clamp((d − T)/(slow − T), 0, 1)` with `d` the
-/// clearance to the nearest inflated obstacle whose bearing is within ±90° of the direction of
-/// travel (0 inside one). It falls linearly from the cruise speed at `slow_distance_m` to 0 at the
-/// stop distance T.
+/// clearance along the chosen direction to the nearest inflated obstacle that ray meets (0 inside
+/// one). It falls linearly from the cruise speed at `slow_distance_m` to 0 at the stop distance T.
+/// Obstacles beside the ray do not slow the robot: inflation by half the robot width plus the
+/// safety margin already keeps it clear of them, and counting them made the robot creep to a halt
+/// beside a tube it had already passed (co-simulation `six-obstacles`).
 pub fn speed_law(
     cfg: &PlannerConfig,
     cruise_mps: Real,
@@ -72,8 +74,7 @@ pub fn speed_law(
 ) -> Real {
     let d = obstacles
         .iter()
-        .filter(|o| wrap_angle_rad(o.bearing() - direction).abs() <= FRAC_PI_2)
-        .map(|o| (o.center.coords.norm() - o.radius_m).max(0.0))
+        .filter_map(|o| o.ray_clearance(direction))
         .fold(Real::INFINITY, Real::min);
     let s = ((d - cfg.threshold_m) / (cfg.slow_distance_m - cfg.threshold_m)).clamp(0.0, 1.0);
     cruise_mps * s
@@ -274,9 +275,14 @@ mod tests {
         assert!(
             (p.nearest_ahead_m.unwrap() - (1.0 - (0.425f64.powi(2) - 0.0025).sqrt())).abs() < 1e-12
         );
-        // Speed: clearance |c| − R = 1.00125 − 0.425 = 0.576 -> (0.576 − 0.2)/0.8 · 0.2.
+        // Speed: the chosen ray (−25°) is 27.86° off the bearing, outside the inflated
+        // half-angle 25.12°, so it meets no obstacle and the robot keeps its cruise speed.
+        assert_eq!(p.speed_mps, 0.2);
+        // Along the ray straight at the obstacle the law would slow it: clearance
+        // 1.00125 − 0.425 = 0.576 -> (0.576 − 0.2)/0.8 · 0.2.
         let clearance = (1.0f64 + 0.0025).sqrt() - 0.425;
-        assert!((p.speed_mps - 0.2 * (clearance - 0.2) / 0.8).abs() < 1e-12);
+        let v = speed_law(&PlannerConfig::default(), 0.2, o.bearing(), &[o]);
+        assert!((v - 0.2 * (clearance - 0.2) / 0.8).abs() < 1e-12, "{v}");
     }
 
     #[test]
