@@ -316,6 +316,13 @@ pub struct StepState {
     /// planner keeps aiming along the track instead of along wherever the robot points now.
     #[serde(default)]
     pub last_track_angle_odom_rad: Option<f64>,
+    /// A point of the last seen track centre line in the odometry frame (m): with
+    /// `last_track_angle_odom_rad` it fixes the line the robot returns to after avoiding.
+    #[serde(default)]
+    pub last_track_point_odom_m: Option<[f64; 2]>,
+    /// Dead-reckoned position in the odometry frame (m), integrated from v and θ each step.
+    #[serde(default)]
+    pub odom_xy_m: [f64; 2],
     /// τ_rows of that frame (m, + = track centre line on the left).
     pub track_offset_m: f64,
     /// Yaw rate commanded last step (rad/s), the fallback for Eq. (14) without odometry.
@@ -453,7 +460,14 @@ impl Controller {
             faults.insert(InputFaults::ODOMETRY_INVALID);
         }
         let yaw_rate = odometry.map_or(self.state.last_omega_radps, |o| o.yaw_rate_radps);
+        let v_mps = odometry.map_or(self.safety.state.last_v_mps, |o| o.v_mps);
+        let heading_before = self.state.heading_rad;
         self.state.heading_rad = eq14_dead_reckoning(self.state.heading_rad, yaw_rate, dt_s);
+        // Position by the same dead reckoning (midpoint heading), only to remember where the
+        // track was while it is out of the camera's view.
+        let mid = 0.5 * (heading_before + self.state.heading_rad);
+        self.state.odom_xy_m[0] += v_mps * dt_s * mid.cos();
+        self.state.odom_xy_m[1] += v_mps * dt_s * mid.sin();
 
         let mut malformed = false;
         if let Some(scan) = &inputs.scan {
@@ -584,11 +598,7 @@ impl Controller {
         let heading = self.state.heading_rad;
         // The planner's target: the guide track's direction when we know it (§3.3.1 plans
         // "according to the distribution of obstacles ... on the guiding track"), else ahead.
-        let target_rad = self
-            .state
-            .track_angle_odom_rad
-            .or(self.state.last_track_angle_odom_rad)
-            .map_or(0.0, |b| wrap_angle_rad(b - heading));
+        let target_rad = avoidance_target_rad(&self.state, heading, self.cfg.planner.lookahead_m);
         let req = PlannerRequest {
             target_rad,
             rotation_since_last_rad: wrap_angle_rad(heading - self.state.heading_at_scan_rad),
@@ -645,6 +655,12 @@ impl Controller {
         if o.track_found && o.geometry_valid {
             st.track_angle_odom_rad = Some(wrap_angle_rad(st.heading_rad + o.track_angle_rad));
             st.last_track_angle_odom_rad = st.track_angle_odom_rad;
+            // R(θ)·(0, τ): the line's point beside the robot (τ > 0: line on the left).
+            let (sin_h, cos_h) = st.heading_rad.sin_cos();
+            st.last_track_point_odom_m = Some([
+                st.odom_xy_m[0] - sin_h * o.lateral_offset_m,
+                st.odom_xy_m[1] + cos_h * o.lateral_offset_m,
+            ]);
             st.track_offset_m = o.lateral_offset_m;
         } else if !o.track_found {
             st.track_angle_odom_rad = None;
@@ -728,6 +744,35 @@ impl Controller {
         out.obstacles.clear();
         out.intervals.clear();
         out.vision = VisionDiagnostics::default();
+    }
+}
+
+/// The avoidance planner's target direction in the robot frame (rad).
+///
+/// §3.3.1 plans "according to the distribution of obstacles ... on the guiding track", so the
+/// target is the track: along β_rows while the camera sees it; once it is out of view (the robot
+/// is swerving round an obstacle), a carrot `lookahead_m` ahead on the last seen centre line,
+/// pure-pursuit style, so that the robot comes back onto the track and the camera can re-acquire
+/// it. Without any track seen yet, straight ahead. The paper does not say how the robot returns;
+/// this is our choice.
+fn avoidance_target_rad(st: &StepState, heading_rad: f64, lookahead_m: f64) -> f64 {
+    if let Some(beta) = st.track_angle_odom_rad {
+        return wrap_angle_rad(beta - heading_rad);
+    }
+    match (st.last_track_angle_odom_rad, st.last_track_point_odom_m) {
+        (Some(beta), Some(p)) => {
+            let (dy, dx) = beta.sin_cos();
+            let (rx, ry) = (st.odom_xy_m[0] - p[0], st.odom_xy_m[1] - p[1]);
+            let along = rx * dx + ry * dy;
+            let carrot = [
+                p[0] + (along + lookahead_m) * dx,
+                p[1] + (along + lookahead_m) * dy,
+            ];
+            let bearing = (carrot[1] - st.odom_xy_m[1]).atan2(carrot[0] - st.odom_xy_m[0]);
+            wrap_angle_rad(bearing - heading_rad)
+        }
+        (Some(beta), None) => wrap_angle_rad(beta - heading_rad),
+        _ => 0.0,
     }
 }
 
