@@ -7,6 +7,8 @@ import pathlib
 import subprocess
 import sys
 
+import pytest
+
 from conftest import run_agrinav
 from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
 from libcosimpy.CosimExecution import CosimExecution
@@ -81,5 +83,8 @@ signals = [{", ".join(f'"{s}.{n}"' for s, n in SIGNALS)}]
         ours = [[float(r[f"{s}.{n}"]) for s, n in SIGNALS] for r in csv.DictReader(f)]
     assert len(ours) == N_STEPS + 1
     # libcosim samples after each step; our row k+1 is the state after step k.
+    # libcosim keeps time as integer nanoseconds and hands the plant step sizes converted from
+    # them, so a plant that integrates with h sees the last bit differ (0.015 vs
+    # 0.015000000000000003 seen here); the masters must agree to that, not to the bit.
     for k in range(N_STEPS):
-        assert lib[k] == ours[k + 1], (k, lib[k], ours[k + 1])
+        assert lib[k] == pytest.approx(ours[k + 1], rel=1e-9, abs=1e-12), (k, lib[k], ours[k + 1])
