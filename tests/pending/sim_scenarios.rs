@@ -1,13 +1,10 @@
-//! NOT COMPILED YET. Scenario-behaviour tests of `agrinav sim` that need `Controller::step`
-//! with the LiDAR and vision pipelines wired in (step branch, not on main when written).
-//! Append these functions to `tests/tests/sim.rs` (they use its helpers `out_dir`, `sim`,
-//! `json_of`, `runs`, `run_with`, `csv_rows`) once that step is merged.
-
-fn assert_run_ok(r: &Value) {
-    assert_eq!(r["completed"], true, "{r:#}");
-    assert_eq!(r["collided"], false, "{r:#}");
-    assert_eq!(r["passed"], true, "{r:#}");
-}
+//! NOT COMPILED YET: scenario tests of `agrinav sim` that fail today and are kept as the
+//! acceptance tests to reach. Append each to `tests/tests/sim.rs` (they use its helpers and
+//! `assert_run_ok`) once it passes:
+//! - track short: about ±20 cm lateral deviation until the track-following loop is tuned;
+//! - orchard short: at the tests' 160×120 camera the robot leaves its alley (passes at 320×240);
+//! - blinding light: a saturated frame still yields `track_found`, so the robot keeps tracking
+//!   blind — a vision robustness fault to fix (Otsu on a flat image must not find a track).
 
 /// §5.3 shortened to its first straight and right turn: the robot follows the tape, reaches the
 /// goal, and its deviations are within the scenario's criteria.
@@ -53,36 +50,6 @@ fn track_short_passes_its_criteria() {
 }
 
 /// §5.2 shortened to the first three tubes: passed without contact at all three speeds.
-#[test]
-fn six_obstacles_short_passes_at_all_three_speeds() {
-    let out = out_dir("six");
-    let o = sim(
-        &[
-            "six-obstacles",
-            "--json",
-            "--set",
-            "track.points=[[0.0,0.0],[5.8,0.0]]",
-        ],
-        &out,
-    );
-    let v = json_of(&o);
-    let rs = runs(&v);
-    assert_eq!(rs.len(), 3);
-    let speeds: Vec<f64> = rs
-        .iter()
-        .map(|r| r["speed_mps"].as_f64().unwrap())
-        .collect();
-    assert_eq!(speeds, vec![0.25, 0.5, 1.0]);
-    for r in rs {
-        assert_run_ok(r);
-        assert!(r["min_clearance_m"].as_f64().unwrap() > 0.0, "{r:#}");
-        assert!(
-            r["mode_time_s"]["avoid"].as_f64().unwrap_or(0.0) > 0.0,
-            "never avoided: {r:#}"
-        );
-    }
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
 
 /// The orchard from just before the U-turn: around the row end and past the tube in the next
 /// alley, between the tree rows.

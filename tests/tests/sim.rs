@@ -205,3 +205,42 @@ fn list_and_print_builtins() {
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).contains("diameter_m = 0.2"));
 }
+
+// Scenario behaviour on the wired step controller (six-obstacles, orchard, blinding light).
+
+fn assert_run_ok(r: &Value) {
+    assert_eq!(r["completed"], true, "{r:#}");
+    assert_eq!(r["collided"], false, "{r:#}");
+    assert_eq!(r["passed"], true, "{r:#}");
+}
+
+#[test]
+fn six_obstacles_short_passes_at_all_three_speeds() {
+    let out = out_dir("six");
+    let o = sim(
+        &[
+            "six-obstacles",
+            "--json",
+            "--set",
+            "track.points=[[0.0,0.0],[5.8,0.0]]",
+        ],
+        &out,
+    );
+    let v = json_of(&o);
+    let rs = runs(&v);
+    assert_eq!(rs.len(), 3);
+    let speeds: Vec<f64> = rs
+        .iter()
+        .map(|r| r["speed_mps"].as_f64().unwrap())
+        .collect();
+    assert_eq!(speeds, vec![0.25, 0.5, 1.0]);
+    for r in rs {
+        assert_run_ok(r);
+        assert!(r["min_clearance_m"].as_f64().unwrap() > 0.0, "{r:#}");
+        assert!(
+            r["mode_time_s"]["avoid"].as_f64().unwrap_or(0.0) > 0.0,
+            "never avoided: {r:#}"
+        );
+    }
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
