@@ -300,6 +300,12 @@ impl Simulation {
 
     /// Runs one control step; returns false once the run is over.
     pub fn step(&mut self) -> bool {
+        self.step_observed(&mut |_, _| {})
+    }
+
+    /// [`Simulation::step`], calling `observe` with exactly the inputs the controller took and
+    /// the outputs it gave (to record the run for replay).
+    pub fn step_observed(&mut self, observe: &mut dyn FnMut(&Inputs<'_>, &Outputs)) -> bool {
         if self.done {
             return false;
         }
@@ -354,6 +360,7 @@ impl Simulation {
             }),
         };
         self.controller.step_into(&inputs, &mut self.outputs);
+        observe(&inputs, &self.outputs);
         let out = &self.outputs;
 
         // Record what the controller saw and what it commanded.
@@ -464,10 +471,21 @@ pub fn run(
     scenario: &Scenario,
     speed_mps: f64,
     seed: u64,
+    progress: impl FnMut(f64),
+) -> Result<RunOutput, SimError> {
+    run_observed(scenario, speed_mps, seed, progress, &mut |_, _| {})
+}
+
+/// [`run`], calling `observe` after every step ([`Simulation::step_observed`]).
+pub fn run_observed(
+    scenario: &Scenario,
+    speed_mps: f64,
+    seed: u64,
     mut progress: impl FnMut(f64),
+    observe: &mut dyn FnMut(&Inputs<'_>, &Outputs),
 ) -> Result<RunOutput, SimError> {
     let mut sim = Simulation::new(scenario, speed_mps, seed)?;
-    while sim.step() {
+    while sim.step_observed(observe) {
         progress(sim.progress());
     }
     progress(1.0);

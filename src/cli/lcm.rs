@@ -45,6 +45,9 @@ pub struct LcmArgs {
     /// Stop after this many steps (0: until SIGINT/SIGTERM).
     #[arg(long, default_value_t = 0)]
     pub max_steps: u64,
+    /// Record every step's inputs and outputs to this MCAP file, for `agrinav replay`.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
 }
 
 /// Runs the node until a signal (or `--max-steps`), then prints its counters as JSON.
@@ -66,8 +69,13 @@ pub fn run(a: LcmArgs) -> Result<std::process::ExitCode> {
     };
     let shutdown = shutdown_on_signals().context("installing SIGINT/SIGTERM handlers")?;
     let lcm = Lcm::new(&a.url).with_context(|| format!("opening LCM at {:?}", a.url))?;
+    let recorder = super::replay::start_recording(a.record.as_deref(), &cfg)?;
     let mut node = Node::new(lcm, cfg, opts)?;
+    if let Some(r) = &recorder {
+        node.set_observer(r.observer());
+    }
     let stats = node.run(&shutdown)?;
+    super::replay::finish_recording(recorder, a.record.as_deref())?;
     println!("{}", serde_json::to_string(&stats)?);
     Ok(std::process::ExitCode::SUCCESS)
 }

@@ -3,10 +3,31 @@
 
 use super::common::ConfigArgs;
 use agrinav_bridge::record::RecorderOptions;
-use agrinav_bridge::record::run::{self, RunRecorder};
+use agrinav_bridge::record::run::{self, RunRecorder, SharedRecorder};
+use agrinav_controller::Config;
 use agrinav_controller::step::Controller;
 use anyhow::{Context, Result};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// `--record FILE.mcap` of the node subcommands: a shared recorder with the config written.
+pub fn start_recording(path: Option<&Path>, cfg: &Config) -> Result<Option<SharedRecorder>> {
+    let Some(path) = path else { return Ok(None) };
+    let mut r = RunRecorder::create(path, RecorderOptions::default())
+        .with_context(|| format!("recording to {}", path.display()))?;
+    r.config(cfg)?;
+    Ok(Some(SharedRecorder::new(r)))
+}
+
+/// Closes what [`start_recording`] opened and says how many steps it holds.
+pub fn finish_recording(rec: Option<SharedRecorder>, path: Option<&Path>) -> Result<()> {
+    if let (Some(r), Some(path)) = (rec, path) {
+        let steps = r
+            .finish()
+            .with_context(|| format!("recording to {}", path.display()))?;
+        eprintln!("agrinav: recorded {steps} steps to {}", path.display());
+    }
+    Ok(())
+}
 
 /// Arguments of `agrinav replay`.
 #[derive(clap::Args)]
@@ -27,11 +48,22 @@ pub struct ReplayArgs {
 pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
     let bytes = std::fs::read(&a.file).with_context(|| format!("reading {}", a.file.display()))?;
     let recorded = run::read_run(&bytes);
-    let mut controller = Controller::new(a.cfg.load()?)?;
+    // The recorded configuration unless `--config` names another (`--set` applies to either).
+    let cfg = match (&a.cfg.config, &recorded.config_toml) {
+        (None, Some(text)) => Config::from_toml_str(text)
+            .context("the configuration recorded on /agrinav/config")?
+            .with_overrides(&a.cfg.set)?,
+        _ => a.cfg.load()?,
+    };
     let mut writer = match &a.out {
-        Some(p) => Some(RunRecorder::create(p, RecorderOptions::default())?),
+        Some(p) => {
+            let mut w = RunRecorder::create(p, RecorderOptions::default())?;
+            w.config(&cfg)?;
+            Some(w)
+        }
         None => None,
     };
+    let mut controller = Controller::new(cfg)?;
     let mut write_err = None;
     let t0 = std::time::Instant::now();
     let report = run::replay(&recorded, &mut controller, |step, out| {

@@ -65,6 +65,9 @@ pub struct RosArgs {
     /// /agrinav/status.
     #[arg(long, value_name = "FILE")]
     replay_recording: Option<PathBuf>,
+    /// Record every step's inputs and outputs to this MCAP file, for `agrinav replay`.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
     /// ROS remapping arguments as roslaunch passes them (`__name:=agrinav`, `scan:=/front/scan`).
     #[arg(value_name = "NAME:=VALUE")]
     remaps: Vec<String>,
@@ -96,11 +99,19 @@ pub fn run(a: RosArgs) -> Result<std::process::ExitCode> {
         None | Some("") => None,
         Some(text) => Some(parse_pose(text)?),
     };
+    let recorder = super::replay::start_recording(a.record.as_deref(), &cfg)?;
     let mut brain = ControllerBrain::new(cfg, pose).context("building the controller")?;
-    if let Some(path) = a.replay_recording {
-        return replay(&mut brain, &path);
+    if let Some(r) = &recorder {
+        brain.set_observer(r.observer());
     }
-    let counters = agrinav_bridge::ros1::node::run(s, brain)?;
+    if let Some(path) = a.replay_recording {
+        let code = replay(&mut brain, &path)?;
+        super::replay::finish_recording(recorder, a.record.as_deref())?;
+        return Ok(code);
+    }
+    let counters = agrinav_bridge::ros1::node::run(s, brain);
+    super::replay::finish_recording(recorder, a.record.as_deref())?;
+    let counters = counters?;
     if a.print_counters {
         println!("{}", serde_json::to_string(&counters)?);
     }

@@ -3,6 +3,8 @@
 //! a JSON summary. Exit status 1 when any run fails its criteria (a collision, not reaching the
 //! goal, or a bound of the scenario's `[criteria]`), so CI can gate on it.
 
+use agrinav_bridge::record::RecorderOptions;
+use agrinav_bridge::record::run::{RunRecorder, SharedRecorder};
 use agrinav_cosim::report;
 use agrinav_cosim::scenario::{BUILTIN, PAPER_EXPERIMENTS, Scenario};
 use agrinav_cosim::sim;
@@ -44,6 +46,20 @@ pub struct SimArgs {
     /// Print a built-in scenario's TOML (a start for your own) and exit.
     #[arg(long, value_name = "NAME")]
     print: Option<String>,
+    /// Record every run for `agrinav replay`: a directory (one `<scenario>_<speed>mps.mcap` per
+    /// run) or, for a single run, a `.mcap` file.
+    #[arg(long, value_name = "DIR|FILE.mcap")]
+    record: Option<PathBuf>,
+}
+
+/// Where the run `label` is recorded: `record` itself when it names a `.mcap` file, else a file
+/// in the directory `record`.
+fn record_path(record: &Path, label: &str) -> PathBuf {
+    if record.extension().is_some_and(|e| e == "mcap") {
+        record.to_path_buf()
+    } else {
+        record.join(format!("{label}.mcap"))
+    }
 }
 
 fn load(arg: &str, overrides: &[String]) -> Result<Scenario> {
@@ -99,6 +115,23 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
         }
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    if let Some(rec) = &a.record {
+        let runs: usize = scenarios
+            .iter()
+            .map(|s| if a.speeds.is_empty() { s.speeds_mps.len() } else { a.speeds.len() })
+            .sum();
+        let dir = if rec.extension().is_some_and(|e| e == "mcap") {
+            if runs > 1 {
+                bail!("--record {}: {runs} runs need a directory, not one file", rec.display());
+            }
+            rec.parent().unwrap_or(Path::new("."))
+        } else {
+            rec.as_path()
+        };
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+    }
     let tty = std::io::stderr().is_terminal() && !a.quiet;
     let mut rows = Vec::new();
     for sc in &scenarios {
@@ -110,8 +143,19 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
         for &speed in &speeds {
             let label = format!("{} @ {speed} m/s", sc.name);
             let mut last_pct = u32::MAX;
+            let run_name = format!("{}_{speed:.2}mps", sc.name);
+            let mut recorder = match &a.record {
+                Some(rec) => {
+                    let path = record_path(rec, &run_name);
+                    let mut r = RunRecorder::create(&path, RecorderOptions::default())?;
+                    r.config(&sim::controller_config(sc, speed)?)?;
+                    Some((SharedRecorder::new(r), path))
+                }
+                None => None,
+            };
+            let mut observe = recorder.as_mut().map(|(r, _)| r.observer());
             let t0 = std::time::Instant::now();
-            let out = sim::run(sc, speed, sc.seed, |p| {
+            let out = sim::run_observed(sc, speed, sc.seed, |p| {
                 let pct = (p * 100.0) as u32;
                 if tty && pct != last_pct {
                     last_pct = pct;
@@ -123,8 +167,20 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
                     );
                     let _ = std::io::stderr().flush();
                 }
+            }, &mut |inputs, outputs| {
+                if let Some(o) = observe.as_mut() {
+                    o.call(inputs, outputs);
+                }
             })
             .with_context(|| format!("running {label}"))?;
+            if let Some((r, path)) = recorder {
+                let steps = r
+                    .finish()
+                    .with_context(|| format!("recording {}", path.display()))?;
+                if !a.quiet {
+                    eprintln!("recorded {steps} steps to {}", path.display());
+                }
+            }
             let wall = t0.elapsed().as_secs_f64();
             let s = &out.summary;
             if !a.quiet {
@@ -136,7 +192,7 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
                     wall
                 );
             }
-            let dir = a.out.join(format!("{}_{speed:.2}mps", sc.name));
+            let dir = a.out.join(&run_name);
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
             write(&dir.join("steps.csv"), out.csv.as_bytes())?;
             if !a.no_plots {

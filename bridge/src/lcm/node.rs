@@ -209,6 +209,7 @@ pub struct Node {
     cmd: drive_command_t,
     status: status_t,
     obstacles: obstacle_list_t,
+    observer: Option<crate::record::StepObserver>,
 }
 
 impl std::fmt::Debug for Node {
@@ -255,7 +256,13 @@ impl Node {
             cmd: drive_command_t::default(),
             status: status_t::default(),
             obstacles: obstacle_list_t::default(),
+            observer: None,
         })
+    }
+
+    /// Calls `observer` after every step with its inputs and outputs (`--record`).
+    pub fn set_observer(&mut self, observer: crate::record::StepObserver) {
+        self.observer = Some(observer);
     }
 
     /// The LCM instance (to publish or subscribe beside the node, e.g. on memq:// in tests).
@@ -386,6 +393,9 @@ impl Node {
             odometry: None,
         };
         self.controller.step_into(&inputs, &mut self.out);
+        if let Some(o) = self.observer.as_mut() {
+            o.call(&inputs, &self.out);
+        }
         if frame_bad {
             inbox.image.reject();
         }

@@ -13,6 +13,8 @@
 
 pub mod run;
 
+use agrinav_controller::step::{Inputs, Outputs};
+
 use agrinav_lcm_types::ros1::{EncodeError, Ros1Message};
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -37,6 +39,23 @@ pub enum RecordError {
     /// A message could not be serialised.
     #[error(transparent)]
     Encode(#[from] EncodeError),
+}
+
+/// A hook a node calls after every controller step with the step's inputs and outputs (to
+/// record them, see [`run::SharedRecorder::observer`]).
+pub struct StepObserver(pub Box<dyn FnMut(&Inputs<'_>, &Outputs) + Send>);
+
+impl StepObserver {
+    /// Calls the hook.
+    pub fn call(&mut self, inputs: &Inputs<'_>, out: &Outputs) {
+        (self.0)(inputs, out)
+    }
+}
+
+impl std::fmt::Debug for StepObserver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("StepObserver")
+    }
 }
 
 /// Recorder settings.

@@ -7,16 +7,25 @@
 //! * `/agrinav/outputs_canonical` — the step's [`Outputs::write_canonical_line`] (every float as
 //!   the hex of its bits), message encoding `agrinav.canonical.v1`: what replay compares;
 //! * `/agrinav/outputs` — the same outputs as JSON (message encoding `json`) for Foxglove;
-//! * `/scan` (`sensor_msgs/LaserScan`) and `/cmd_vel` (`geometry_msgs/Twist`), ros1, for ROS tools.
+//! * `/scan` (`sensor_msgs/LaserScan`) and `/cmd_vel` (`geometry_msgs/Twist`), ros1, for ROS tools;
+//! * `/camera/image_raw` (`sensor_msgs/Image`) with every camera frame a step took (recorded by
+//!   [`RunRecorder::sensors`]) and `/agrinav/obstacles` (`visualization_msgs/MarkerArray`, the
+//!   danger circles of each step as RViz/Foxglove cylinders in `base_link`);
+//! * `/agrinav/config` — the controller configuration of the run as TOML (message encoding
+//!   `agrinav.config.toml`, one message), so replay runs the same controller without `--config`.
 //!
 //! Replay reads the file as a stream (no summary needed), so a truncated or corrupt file
 //! replays its readable prefix and reports where it broke.
 
 use super::{Channel, McapRecorder, RecordError, RecorderOptions};
+use crate::ros1::convert::{ObstacleMarker, obstacle_markers, twist};
+use agrinav_controller::Config;
 use agrinav_controller::step::recording::{self, RecordedStep};
-use agrinav_controller::step::{Controller, Outputs};
-use agrinav_lcm_types::ros1::{LaserScan, Twist, Vector3};
+use agrinav_controller::step::{Controller, Inputs, Outputs};
+use agrinav_controller::vision::PixelFormat;
+use agrinav_lcm_types::ros1::{Header, Image, LaserScan, MarkerArray, Time};
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 /// Topic of the step inputs.
 pub const TOPIC_STEP: &str = "/agrinav/step";
@@ -28,6 +37,31 @@ pub const TOPIC_OUTPUTS_JSON: &str = "/agrinav/outputs";
 pub const STEP_ENCODING: &str = "agrinav.step.v1";
 /// Message encoding of canonical lines.
 pub const CANONICAL_ENCODING: &str = "agrinav.canonical.v1";
+/// Topic of the run's controller configuration.
+pub const TOPIC_CONFIG: &str = "/agrinav/config";
+/// Message encoding of the configuration (TOML text).
+pub const CONFIG_ENCODING: &str = "agrinav.config.toml";
+/// Topic of the camera frames.
+pub const TOPIC_IMAGE: &str = "/camera/image_raw";
+/// Topic of the obstacle markers.
+pub const TOPIC_OBSTACLES: &str = "/agrinav/obstacles";
+/// Frame of recorded scans.
+pub const LASER_FRAME: &str = "laser";
+/// Frame of recorded camera images.
+pub const CAMERA_FRAME: &str = "camera";
+/// Frame of the obstacle markers (the controller's robot frame).
+pub const BASE_FRAME: &str = "base_link";
+
+/// The ROS image encoding of a pixel format.
+pub fn ros_encoding(format: PixelFormat) -> &'static str {
+    match format {
+        PixelFormat::Gray8 => "mono8",
+        PixelFormat::Rgb8 => "rgb8",
+        PixelFormat::Bgr8 => "bgr8",
+        PixelFormat::Rgba8 => "rgba8",
+        PixelFormat::Bgra8 => "bgra8",
+    }
+}
 
 /// Records a run: step inputs, outputs, scans and drive commands.
 pub struct RunRecorder {
@@ -37,8 +71,16 @@ pub struct RunRecorder {
     json: Channel,
     scan: Channel,
     cmd: Channel,
+    image: Channel,
+    markers: Channel,
+    config: Channel,
     line: String,
     steps: u64,
+    step_buf: Vec<u8>,
+    scan_msg: LaserScan,
+    image_msg: Image,
+    marker_msg: MarkerArray,
+    marker_in: Vec<ObstacleMarker>,
 }
 
 fn ns(us: i64) -> u64 {
@@ -53,7 +95,10 @@ impl RunRecorder {
         let canonical = rec.raw_channel(TOPIC_CANONICAL, CANONICAL_ENCODING, None)?;
         let json = rec.raw_channel(TOPIC_OUTPUTS_JSON, "json", None)?;
         let scan = rec.channel::<LaserScan>("/scan")?;
-        let cmd = rec.channel::<Twist>("/cmd_vel")?;
+        let cmd = rec.channel::<agrinav_lcm_types::ros1::Twist>("/cmd_vel")?;
+        let image = rec.channel::<Image>(TOPIC_IMAGE)?;
+        let markers = rec.channel::<MarkerArray>(TOPIC_OBSTACLES)?;
+        let config = rec.raw_channel(TOPIC_CONFIG, CONFIG_ENCODING, None)?;
         Ok(RunRecorder {
             rec,
             step,
@@ -61,9 +106,78 @@ impl RunRecorder {
             json,
             scan,
             cmd,
+            image,
+            markers,
+            config,
             line: String::new(),
             steps: 0,
+            step_buf: Vec::new(),
+            scan_msg: LaserScan::default(),
+            image_msg: Image::default(),
+            marker_msg: MarkerArray::default(),
+            marker_in: Vec::new(),
         })
+    }
+
+    /// Records the run's controller configuration (once, before the first step), so that
+    /// `agrinav replay` builds the same controller without being told.
+    pub fn config(&mut self, cfg: &Config) -> Result<(), RecordError> {
+        let text = cfg.to_toml_string();
+        self.rec.write_raw(self.config, 0, 0, text.as_bytes())
+    }
+
+    /// Records the sensor data of `inputs` as ROS messages: the scan on `/scan` (frame
+    /// `laser`), the camera frame on `/camera/image_raw` (frame `camera`), each stamped with
+    /// its own time and logged at the step's time.
+    pub fn sensors(&mut self, inputs: &Inputs<'_>) -> Result<(), RecordError> {
+        let t = ns(inputs.time_us);
+        if let Some(si) = &inputs.scan {
+            let s = &si.scan;
+            let m = &mut self.scan_msg;
+            m.header.seq = self.steps as u32;
+            m.header.stamp = Time::from_micros(s.stamp_us);
+            LASER_FRAME.clone_into(&mut m.header.frame_id);
+            m.angle_min = s.angle_min_rad as f32;
+            m.angle_increment = s.angle_increment_rad as f32;
+            m.angle_max = (s.angle_min_rad
+                + s.angle_increment_rad * s.ranges_m.len().saturating_sub(1) as f64)
+                as f32;
+            m.range_min = s.range_min_m;
+            m.range_max = s.range_max_m;
+            m.ranges.clear();
+            m.ranges.extend_from_slice(s.ranges_m);
+            m.intensities.clear();
+            m.intensities.extend_from_slice(s.intensities.unwrap_or(&[]));
+            let msg = std::mem::take(&mut self.scan_msg);
+            let r = self.rec.write(self.scan, t, t, &msg);
+            self.scan_msg = msg;
+            r?;
+        }
+        if let Some(f) = &inputs.frame {
+            let m = &mut self.image_msg;
+            m.header.seq = self.steps as u32;
+            m.header.stamp = Time::from_micros(f.stamp_us);
+            CAMERA_FRAME.clone_into(&mut m.header.frame_id);
+            m.width = f.width;
+            m.height = f.height;
+            ros_encoding(f.format).clone_into(&mut m.encoding);
+            m.is_bigendian = 0;
+            m.step = f.stride_bytes as u32;
+            m.data.clear();
+            m.data.extend_from_slice(f.data);
+            let msg = std::mem::take(&mut self.image_msg);
+            let r = self.rec.write(self.image, t, t, &msg);
+            self.image_msg = msg;
+            r?;
+        }
+        Ok(())
+    }
+
+    /// Records one step from the inputs as the caller passed them to the controller: the
+    /// sensor messages ([`RunRecorder::sensors`]) and the step ([`RunRecorder::step_inputs`]).
+    pub fn observe(&mut self, inputs: &Inputs<'_>, out: &Outputs) -> Result<(), RecordError> {
+        self.sensors(inputs)?;
+        self.step_inputs(inputs, out)
     }
 
     /// Records a LaserScan on `/scan` (as the sensor driver published it).
@@ -74,9 +188,20 @@ impl RunRecorder {
 
     /// Records one step: its inputs and what the controller made of them.
     pub fn step(&mut self, step: &RecordedStep, out: &Outputs) -> Result<(), RecordError> {
-        let t = ns(step.time_us);
-        let bytes = recording::encode(std::slice::from_ref(step));
-        self.rec.write_raw(self.step, t, t, &bytes)?;
+        self.step_inputs(&step.inputs(), out)
+    }
+
+    /// [`RunRecorder::step`] from borrowed inputs: the step record, the canonical and JSON
+    /// outputs, `/cmd_vel` and the obstacle markers.
+    pub fn step_inputs(&mut self, inputs: &Inputs<'_>, out: &Outputs) -> Result<(), RecordError> {
+        let t = ns(inputs.time_us);
+        let mut bytes = std::mem::take(&mut self.step_buf);
+        bytes.clear();
+        recording::encode_header_into(&mut bytes);
+        recording::encode_step_into(inputs, &mut bytes);
+        let r = self.rec.write_raw(self.step, t, t, &bytes);
+        self.step_buf = bytes;
+        r?;
         self.line.clear();
         out.write_canonical_line(&mut self.line);
         let line = std::mem::take(&mut self.line);
@@ -85,19 +210,25 @@ impl RunRecorder {
         r?;
         let json = serde_json::to_vec(out).unwrap_or_default();
         self.rec.write_raw(self.json, t, t, &json)?;
-        let twist = Twist {
-            linear: Vector3 {
-                x: out.v_mps,
-                y: 0.0,
-                z: 0.0,
-            },
-            angular: Vector3 {
-                x: 0.0,
-                y: 0.0,
-                z: out.omega_radps,
-            },
+        self.rec
+            .write(self.cmd, t, t, &twist(out.v_mps, out.omega_radps))?;
+        self.marker_in.clear();
+        self.marker_in
+            .extend(out.obstacles.iter().map(|o| ObstacleMarker {
+                x_m: o.x_m,
+                y_m: o.y_m,
+                radius_m: o.danger_radius_m,
+            }));
+        let header = Header {
+            seq: self.steps as u32,
+            stamp: Time::from_micros(inputs.time_us),
+            frame_id: BASE_FRAME.into(),
         };
-        self.rec.write(self.cmd, t, t, &twist)?;
+        obstacle_markers(&header, &self.marker_in, &mut self.marker_msg);
+        let msg = std::mem::take(&mut self.marker_msg);
+        let r = self.rec.write(self.markers, t, t, &msg);
+        self.marker_msg = msg;
+        r?;
         self.steps += 1;
         Ok(())
     }
@@ -110,6 +241,68 @@ impl RunRecorder {
     /// Writes the summary and closes the file.
     pub fn finish(self) -> Result<(), RecordError> {
         self.rec.finish()
+    }
+}
+
+/// A [`RunRecorder`] shared between a node's step hook (which may run on another thread) and
+/// the code that finishes the recording when the node stops. The first write error stops the
+/// recording (the node runs on) and is returned by [`SharedRecorder::finish`].
+#[derive(Clone)]
+pub struct SharedRecorder(Arc<Mutex<SharedSlot>>);
+
+struct SharedSlot {
+    rec: Option<RunRecorder>,
+    error: Option<RecordError>,
+}
+
+impl SharedRecorder {
+    /// Shares `rec`.
+    pub fn new(rec: RunRecorder) -> Self {
+        SharedRecorder(Arc::new(Mutex::new(SharedSlot {
+            rec: Some(rec),
+            error: None,
+        })))
+    }
+
+    fn slot(&self) -> std::sync::MutexGuard<'_, SharedSlot> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Records one step ([`RunRecorder::observe`]); a no-op after an error or `finish`.
+    pub fn observe(&self, inputs: &Inputs<'_>, out: &Outputs) {
+        let mut slot = self.slot();
+        if slot.error.is_some() {
+            return;
+        }
+        if let Some(r) = slot.rec.as_mut()
+            && let Err(e) = r.observe(inputs, out)
+        {
+            slot.error = Some(e);
+        }
+    }
+
+    /// A step hook for [`crate::lcm::node::Node::set_observer`] and
+    /// [`crate::ros1::controller::ControllerBrain::set_observer`].
+    pub fn observer(&self) -> super::StepObserver {
+        let me = self.clone();
+        super::StepObserver(Box::new(move |inputs, out| me.observe(inputs, out)))
+    }
+
+    /// Closes the recording; the steps recorded, or the first error.
+    pub fn finish(&self) -> Result<u64, RecordError> {
+        let mut slot = self.slot();
+        let rec = slot.rec.take();
+        if let Some(e) = slot.error.take() {
+            return Err(e);
+        }
+        match rec {
+            Some(r) => {
+                let steps = r.steps();
+                r.finish()?;
+                Ok(steps)
+            }
+            None => Ok(0),
+        }
     }
 }
 
@@ -129,6 +322,8 @@ pub struct Run {
     pub steps: Vec<RunStep>,
     /// Where and why reading stopped early (truncated or corrupt file), if it did.
     pub damage: Option<String>,
+    /// The controller configuration recorded on `/agrinav/config` (TOML), if any.
+    pub config_toml: Option<String>,
 }
 
 /// Reads the steps of a run recording from the file's bytes, as a stream: the readable prefix
@@ -175,6 +370,9 @@ pub fn read_run(bytes: &[u8]) -> Run {
                     break;
                 }
             },
+            CONFIG_ENCODING if run.config_toml.is_none() => {
+                run.config_toml = Some(String::from_utf8_lossy(&msg.data).into_owned());
+            }
             CANONICAL_ENCODING => {
                 if let Some(last) = run.steps.last_mut()
                     && last.recorded.is_none()

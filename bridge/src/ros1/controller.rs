@@ -12,6 +12,7 @@ pub struct ControllerBrain {
     out: Outputs,
     lidar_pose: Option<SensorPose>,
     obstacles: Vec<ObstacleMarker>,
+    observer: Option<crate::record::StepObserver>,
 }
 
 impl ControllerBrain {
@@ -26,7 +27,13 @@ impl ControllerBrain {
             out: Outputs::default(),
             lidar_pose,
             obstacles: Vec::new(),
+            observer: None,
         })
+    }
+
+    /// Calls `observer` after every step with its inputs and outputs (`--record`).
+    pub fn set_observer(&mut self, observer: crate::record::StepObserver) {
+        self.observer = Some(observer);
     }
 
     /// The outputs of the last step.
@@ -40,6 +47,9 @@ impl ControllerBrain {
     /// [`Brain::step`] builds the inputs from messages and comes here).
     pub fn step_inputs(&mut self, inputs: &Inputs<'_>) -> StepOut<'_> {
         self.controller.step_into(inputs, &mut self.out);
+        if let Some(o) = self.observer.as_mut() {
+            o.call(inputs, &self.out);
+        }
         self.obstacles.clear();
         self.obstacles
             .extend(self.out.obstacles.iter().map(|o| ObstacleMarker {

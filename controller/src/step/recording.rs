@@ -113,46 +113,58 @@ pub fn pixel_format_from_code(code: u32) -> Option<PixelFormat> {
 /// Encodes a step sequence.
 pub fn encode(steps: &[RecordedStep]) -> Vec<u8> {
     let mut b = Vec::new();
-    b.extend_from_slice(MAGIC);
-    b.extend_from_slice(&VERSION.to_le_bytes());
+    encode_header_into(&mut b);
     for st in steps {
-        b.extend_from_slice(&st.time_us.to_le_bytes());
-        let present = st.scan.is_some() as u8
-            | (st.frame.is_some() as u8) << 1
-            | (st.odometry.is_some() as u8) << 2;
-        b.push(present);
-        if let Some((s, pose)) = &st.scan {
-            b.extend_from_slice(&s.stamp_us.to_le_bytes());
-            b.extend_from_slice(&s.angle_min_rad.to_le_bytes());
-            b.extend_from_slice(&s.angle_increment_rad.to_le_bytes());
-            b.extend_from_slice(&s.range_min_m.to_le_bytes());
-            b.extend_from_slice(&s.range_max_m.to_le_bytes());
-            for list in [&s.ranges_m, &s.intensities] {
-                b.extend_from_slice(&(list.len() as u32).to_le_bytes());
-                for r in list.iter() {
-                    b.extend_from_slice(&r.to_le_bytes());
-                }
-            }
-            b.push(pose.is_some() as u8);
-            let p = pose.unwrap_or_default();
-            for v in [p.x_m, p.y_m, p.yaw_rad] {
-                b.extend_from_slice(&v.to_le_bytes());
-            }
-        }
-        if let Some(f) = &st.frame {
-            b.extend_from_slice(&f.stamp_us.to_le_bytes());
-            for v in [f.width, f.height, f.stride_bytes, f.format as u32] {
-                b.extend_from_slice(&v.to_le_bytes());
-            }
-            b.extend_from_slice(&(f.data.len() as u32).to_le_bytes());
-            b.extend_from_slice(&f.data);
-        }
-        if let Some(o) = &st.odometry {
-            b.extend_from_slice(&o.v_mps.to_le_bytes());
-            b.extend_from_slice(&o.yaw_rate_radps.to_le_bytes());
-        }
+        encode_step_into(&st.inputs(), &mut b);
     }
     b
+}
+
+/// Appends the magic and version that open every recording.
+pub fn encode_header_into(b: &mut Vec<u8>) {
+    b.extend_from_slice(MAGIC);
+    b.extend_from_slice(&VERSION.to_le_bytes());
+}
+
+/// Appends one step record for `inputs` (borrowed, as a caller of `Controller::step` holds
+/// them), so recording a live run needs no owned copy of its scans and frames.
+pub fn encode_step_into(inputs: &Inputs<'_>, b: &mut Vec<u8>) {
+    b.extend_from_slice(&inputs.time_us.to_le_bytes());
+    let present = inputs.scan.is_some() as u8
+        | (inputs.frame.is_some() as u8) << 1
+        | (inputs.odometry.is_some() as u8) << 2;
+    b.push(present);
+    if let Some(si) = &inputs.scan {
+        let s = &si.scan;
+        b.extend_from_slice(&s.stamp_us.to_le_bytes());
+        b.extend_from_slice(&s.angle_min_rad.to_le_bytes());
+        b.extend_from_slice(&s.angle_increment_rad.to_le_bytes());
+        b.extend_from_slice(&s.range_min_m.to_le_bytes());
+        b.extend_from_slice(&s.range_max_m.to_le_bytes());
+        for list in [s.ranges_m, s.intensities.unwrap_or(&[])] {
+            b.extend_from_slice(&(list.len() as u32).to_le_bytes());
+            for r in list.iter() {
+                b.extend_from_slice(&r.to_le_bytes());
+            }
+        }
+        b.push(si.sensor_pose.is_some() as u8);
+        let p = si.sensor_pose.unwrap_or_default();
+        for v in [p.x_m, p.y_m, p.yaw_rad] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    if let Some(f) = &inputs.frame {
+        b.extend_from_slice(&f.stamp_us.to_le_bytes());
+        for v in [f.width, f.height, f.stride_bytes as u32, f.format as u32] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&(f.data.len() as u32).to_le_bytes());
+        b.extend_from_slice(f.data);
+    }
+    if let Some(o) = &inputs.odometry {
+        b.extend_from_slice(&o.v_mps.to_le_bytes());
+        b.extend_from_slice(&o.yaw_rate_radps.to_le_bytes());
+    }
 }
 
 struct Reader<'a> {

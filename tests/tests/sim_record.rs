@@ -1,0 +1,102 @@
+//! `agrinav sim --record`: a co-simulation run recorded to MCAP replays through `agrinav replay`
+//! with zero differences (the recorded configuration is used without `--config`), the recording
+//! holds every input the controller took (LiDAR scans, camera frames, odometry), and a changed
+//! configuration is reported as differing outputs.
+
+use agrinav_bridge::record::run::read_run;
+use agrinav_tests::agrinav_bin;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn agrinav(args: &[&str]) -> Output {
+    // Bounded: the sim run by its duration, replay by the file.
+    Command::new(agrinav_bin())
+        .args(args)
+        .output()
+        .expect("run agrinav")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn record_sim(dir: &Path, scenario: &str, record: &Path) {
+    let o = agrinav(&[
+        "sim",
+        scenario,
+        "--set",
+        "duration_s=2",
+        "--no-plots",
+        "--quiet",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+        "--record",
+        record.to_str().unwrap(),
+    ]);
+    // The shortened run does not reach the goal (exit 1); it must not fail otherwise.
+    assert!(
+        matches!(o.status.code(), Some(0 | 1)),
+        "sim failed: {}",
+        text(&o)
+    );
+    assert!(
+        text(&o).contains("recorded 20 steps to"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_recorded_sim_run_replays_with_zero_differences() {
+    let dir = std::env::temp_dir().join(format!("agrinav-sim-record-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = dir.join("track.mcap");
+    record_sim(&dir, "track", &run);
+
+    let bytes = std::fs::read(&run).unwrap();
+    let recorded = read_run(&bytes);
+    assert_eq!(recorded.damage, None);
+    assert_eq!(recorded.steps.len(), 20);
+    assert!(recorded.config_toml.is_some(), "config not recorded");
+    // Every step took odometry; the 10 Hz LiDAR and camera give a scan and a frame each step.
+    for s in &recorded.steps {
+        assert!(s.step.odometry.is_some());
+        assert!(s.step.scan.is_some());
+        let f = s.step.frame.as_ref().expect("frame");
+        assert_eq!(f.data.len(), (f.stride_bytes * f.height) as usize);
+        assert!(s.recorded.is_some());
+    }
+
+    let o = agrinav(&["replay", run.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("compared 20, 0 differ"), "{}", text(&o));
+
+    // The same inputs through a differently tuned controller: reported, exit status 1.
+    let o = agrinav(&[
+        "replay",
+        run.to_str().unwrap(),
+        "--set",
+        "vision.speed_gain_mps=0.1",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("compared 20, 20 differ"), "{}", text(&o));
+
+    // The defaults are not the sim's configuration (its speed and robot are): replaying with
+    // an explicit default config file differs too, so the recorded config really is used.
+    let empty = dir.join("empty.toml");
+    std::fs::write(&empty, "").unwrap();
+    let o = agrinav(&["replay", run.to_str().unwrap(), "--config", empty.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+
+    // A directory gets one file per run, named after scenario and speed.
+    let rec_dir = dir.join("runs");
+    record_sim(&dir, "track", &rec_dir);
+    let one = rec_dir.join("track_0.21mps.mcap");
+    let o = agrinav(&["replay", one.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::remove_dir_all(&dir).ok();
+}
