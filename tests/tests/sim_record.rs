@@ -31,7 +31,6 @@ fn record_sim(dir: &Path, scenario: &str, record: &Path) {
         "--set",
         "duration_s=2",
         "--no-plots",
-        "--quiet",
         "--out",
         dir.join("out").to_str().unwrap(),
         "--record",
