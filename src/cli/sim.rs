@@ -118,11 +118,20 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
     if let Some(rec) = &a.record {
         let runs: usize = scenarios
             .iter()
-            .map(|s| if a.speeds.is_empty() { s.speeds_mps.len() } else { a.speeds.len() })
+            .map(|s| {
+                if a.speeds.is_empty() {
+                    s.speeds_mps.len()
+                } else {
+                    a.speeds.len()
+                }
+            })
             .sum();
         let dir = if rec.extension().is_some_and(|e| e == "mcap") {
             if runs > 1 {
-                bail!("--record {}: {runs} runs need a directory, not one file", rec.display());
+                bail!(
+                    "--record {}: {runs} runs need a directory, not one file",
+                    rec.display()
+                );
             }
             rec.parent().unwrap_or(Path::new("."))
         } else {
@@ -155,23 +164,29 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
             };
             let mut observe = recorder.as_mut().map(|(r, _)| r.observer());
             let t0 = std::time::Instant::now();
-            let out = sim::run_observed(sc, speed, sc.seed, |p| {
-                let pct = (p * 100.0) as u32;
-                if tty && pct != last_pct {
-                    last_pct = pct;
-                    let n = (p * 30.0) as usize;
-                    eprint!(
-                        "\r{label:<28} [{}{}] {pct:>3}%",
-                        "#".repeat(n),
-                        ".".repeat(30 - n)
-                    );
-                    let _ = std::io::stderr().flush();
-                }
-            }, &mut |inputs, outputs| {
-                if let Some(o) = observe.as_mut() {
-                    o.call(inputs, outputs);
-                }
-            })
+            let out = sim::run_observed(
+                sc,
+                speed,
+                sc.seed,
+                |p| {
+                    let pct = (p * 100.0) as u32;
+                    if tty && pct != last_pct {
+                        last_pct = pct;
+                        let n = (p * 30.0) as usize;
+                        eprint!(
+                            "\r{label:<28} [{}{}] {pct:>3}%",
+                            "#".repeat(n),
+                            ".".repeat(30 - n)
+                        );
+                        let _ = std::io::stderr().flush();
+                    }
+                },
+                &mut |inputs, outputs| {
+                    if let Some(o) = observe.as_mut() {
+                        o.call(inputs, outputs);
+                    }
+                },
+            )
             .with_context(|| format!("running {label}"))?;
             if let Some((r, path)) = recorder {
                 let steps = r

@@ -131,8 +131,8 @@ class Subscriber:
         self.thread.join(timeout=2)
 
 
-def start_agrinav(binary):
-    proc = subprocess.Popen([binary, "lcm", "--url", URL], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def start_agrinav(binary, *extra):
+    proc = subprocess.Popen([binary, "lcm", "--url", URL, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(0.5)
     assert proc.poll() is None, proc.stderr.read()
     return proc
@@ -149,7 +149,7 @@ def stop_agrinav(proc, sub):
 def live(args, bot_core, agrinav):
     logger = subprocess.Popen(["lcm-logger", f"--lcm-url={URL}", "-f", "-q", args.log])
     time.sleep(0.3)
-    proc = start_agrinav(args.agrinav)
+    proc = start_agrinav(args.agrinav, *(["--record", args.record] if args.record else []))
     sub = Subscriber(agrinav)
     pub = lcm.LCM(URL)
     images = image_msgs(bot_core, 160, 120)
@@ -212,6 +212,7 @@ def main():
     ap.add_argument("--types", required=True)
     ap.add_argument("--log", required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--record", help="live: agrinav lcm --record FILE.mcap")
     args = ap.parse_args()
     sys.path.insert(0, args.types)
     import agrinav

@@ -33,7 +33,8 @@ def session(tmp_path_factory, agrinav_bin):
     import sys
 
     py = sys.executable
-    in_netns(py, SESSION, "live", "--agrinav", BIN, "--types", types, "--log", log, "--out", tmp / "live.json")
+    in_netns(py, SESSION, "live", "--agrinav", BIN, "--types", types, "--log", log, "--out", tmp / "live.json",
+             "--record", tmp / "live.mcap")
     in_netns(py, SESSION, "replay", "--agrinav", BIN, "--types", types, "--log", log, "--out", tmp / "replay.json")
     live = json.loads((tmp / "live.json").read_text())
     replay = json.loads((tmp / "replay.json").read_text())
@@ -116,3 +117,15 @@ def test_logplayer_replay_gives_the_same_outputs(session):
     # the real time between steps (wall-clock jitter, live vs replayed), so it differs run to run.
     assert a["mode"] == b["mode"]
     assert a["v"] == pytest.approx(b["v"], abs=1e-9)
+
+
+def test_a_recorded_live_session_replays_with_zero_differences(session):
+    live, _, log = session
+    rec = log.with_name("live.mcap")
+    assert live["rc"] == 0, live["stderr"]
+    steps = json.loads(live["stdout"])["steps"]
+    assert f"recorded {steps} steps" in live["stderr"], live["stderr"]
+    proc = subprocess.run([str(BIN), "replay", str(rec)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert f"replayed {steps} steps" in proc.stdout and ", 0 differ" in proc.stdout, proc.stdout
+    assert f"compared {steps}," in proc.stdout, proc.stdout

@@ -42,11 +42,7 @@ fn record_sim(dir: &Path, scenario: &str, record: &Path) {
         "sim failed: {}",
         text(&o)
     );
-    assert!(
-        text(&o).contains("recorded 20 steps to"),
-        "{}",
-        text(&o)
-    );
+    assert!(text(&o).contains("recorded 20 steps to"), "{}", text(&o));
 }
 
 #[test]
@@ -88,7 +84,12 @@ fn a_recorded_sim_run_replays_with_zero_differences() {
     // an explicit default config file differs too, so the recorded config really is used.
     let empty = dir.join("empty.toml");
     std::fs::write(&empty, "").unwrap();
-    let o = agrinav(&["replay", run.to_str().unwrap(), "--config", empty.to_str().unwrap()]);
+    let o = agrinav(&[
+        "replay",
+        run.to_str().unwrap(),
+        "--config",
+        empty.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
 
     // A directory gets one file per run, named after scenario and speed.
@@ -97,5 +98,40 @@ fn a_recorded_sim_run_replays_with_zero_differences() {
     let one = rec_dir.join("track_0.21mps.mcap");
     let o = agrinav(&["replay", one.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `agrinav ros --record` through the ROS node's step path (`--replay-recording`, no master):
+/// the steps it records replay with zero differences under the configuration it recorded.
+#[test]
+fn the_ros_node_step_path_records_a_replayable_run() {
+    let dir = std::env::temp_dir().join(format!("agrinav-ros-record-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sim = dir.join("sim.mcap");
+    record_sim(&dir, "track", &sim);
+    let steps: Vec<_> = read_run(&std::fs::read(&sim).unwrap())
+        .steps
+        .into_iter()
+        .map(|s| s.step)
+        .collect();
+    let bin = dir.join("steps.bin");
+    std::fs::write(&bin, agrinav_controller::step::recording::encode(&steps)).unwrap();
+    let ros = dir.join("ros.mcap");
+    let o = agrinav(&[
+        "ros",
+        "--replay-recording",
+        bin.to_str().unwrap(),
+        "--record",
+        ros.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 20);
+    let run = read_run(&std::fs::read(&ros).unwrap());
+    assert_eq!(run.steps.len(), 20);
+    // The recorded inputs are the inputs the node was given, bit for bit.
+    assert!(run.steps.iter().zip(&steps).all(|(r, s)| r.step == *s));
+    let o = agrinav(&["replay", ros.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("compared 20, 0 differ"), "{}", text(&o));
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -147,7 +147,8 @@ impl RunRecorder {
             m.ranges.clear();
             m.ranges.extend_from_slice(s.ranges_m);
             m.intensities.clear();
-            m.intensities.extend_from_slice(s.intensities.unwrap_or(&[]));
+            m.intensities
+                .extend_from_slice(s.intensities.unwrap_or(&[]));
             let msg = std::mem::take(&mut self.scan_msg);
             let r = self.rec.write(self.scan, t, t, &msg);
             self.scan_msg = msg;
