@@ -2,8 +2,9 @@
 //! as fast as possible) and reports every output that differs from the recorded one.
 
 use super::common::ConfigArgs;
-use agrinav_bridge::record::RecorderOptions;
+use agrinav_bridge::record::external::{self, BagTopics, ExternalReport, LcmChannels};
 use agrinav_bridge::record::run::{self, RunRecorder, SharedRecorder};
+use agrinav_bridge::record::{RecorderOptions, bag};
 use agrinav_controller::Config;
 use agrinav_controller::step::Controller;
 use anyhow::{Context, Result};
@@ -42,11 +43,46 @@ pub struct ReplayArgs {
     /// How many differing steps to print in full.
     #[arg(long, default_value_t = 5)]
     show: usize,
+    /// Bag: LaserScan topic.
+    #[arg(long, default_value = "/scan")]
+    scan_topic: String,
+    /// Bag: camera topic, sensor_msgs/Image (or CompressedImage here or on `<topic>/compressed`).
+    #[arg(long, default_value = "/camera/image_raw")]
+    image_topic: String,
+    /// Bag: nav_msgs/Odometry topic (empty: none).
+    #[arg(long, default_value = "/odom")]
+    odom_topic: String,
+    /// Bag: recorded geometry_msgs/Twist commands to compare with (empty: none).
+    #[arg(long, default_value = "/cmd_vel")]
+    cmd_topic: String,
+    /// LCM log: bot_core.planar_lidar_t channel.
+    #[arg(long, default_value = "LIDAR")]
+    scan_channel: String,
+    /// LCM log: bot_core.image_t channel (empty: none).
+    #[arg(long, default_value = "CAMERA")]
+    camera_channel: String,
+    /// LCM log: recorded agrinav.drive_command_t channel to compare with (empty: none).
+    #[arg(long, default_value = "AGRINAV_CMD")]
+    cmd_channel: String,
+    /// LCM log: smallest valid scan range (m).
+    #[arg(long, default_value_t = 0.05)]
+    range_min_m: f32,
+    /// LCM log: largest valid scan range (m).
+    #[arg(long, default_value_t = 30.0)]
+    range_max_m: f32,
+    /// Bag / LCM log: print the report as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Runs `agrinav replay`. Exit status 0: no difference; 1: outputs differ.
 pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
     let bytes = std::fs::read(&a.file).with_context(|| format!("reading {}", a.file.display()))?;
+    if bytes.starts_with(bag::MAGIC)
+        || bytes.starts_with(&agrinav_bridge::lcm::eventlog::SYNC_WORD.to_be_bytes())
+    {
+        return run_external(&a, &bytes);
+    }
     let recorded = run::read_run(&bytes);
     // The recorded configuration unless `--config` names another (`--set` applies to either).
     let cfg = match (&a.cfg.config, &recorded.config_toml) {
@@ -113,4 +149,101 @@ pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
     } else {
         std::process::ExitCode::from(1)
     })
+}
+
+/// `agrinav replay` of a ROS 1 bag or an LCM event log: one step per scan at its record time.
+fn run_external(a: &ReplayArgs, bytes: &[u8]) -> Result<std::process::ExitCode> {
+    let cfg = a.cfg.load()?;
+    let mut writer = match &a.out {
+        Some(p) => {
+            let mut w = RunRecorder::create(p, RecorderOptions::default())?;
+            w.config(&cfg)?;
+            Some(w)
+        }
+        None => None,
+    };
+    let mut write_err = None;
+    let mut each = |inputs: &agrinav_controller::step::Inputs<'_>,
+                    out: &agrinav_controller::step::Outputs| {
+        if let Some(w) = writer.as_mut()
+            && write_err.is_none()
+            && let Err(e) = w.observe(inputs, out)
+        {
+            write_err = Some(e);
+        }
+    };
+    let mut controller = Controller::new(cfg)?;
+    let t0 = std::time::Instant::now();
+    let (kind, cmd_source, report): (&str, &str, ExternalReport) = if bytes.starts_with(bag::MAGIC)
+    {
+        let topics = BagTopics {
+            scan: a.scan_topic.clone(),
+            image: a.image_topic.clone(),
+            odom: a.odom_topic.clone(),
+            cmd: a.cmd_topic.clone(),
+        };
+        let r = external::replay_bag(bytes, &topics, &mut controller, &mut each)?;
+        ("bag", a.cmd_topic.as_str(), r)
+    } else {
+        let channels = LcmChannels {
+            scan: a.scan_channel.clone(),
+            camera: a.camera_channel.clone(),
+            cmd: a.cmd_channel.clone(),
+            range_min_m: a.range_min_m,
+            range_max_m: a.range_max_m,
+        };
+        let reader = agrinav_bridge::lcm::eventlog::EventLogReader::new(bytes);
+        let r = external::replay_lcm_log(reader, &channels, &mut controller, &mut each);
+        ("LCM log", a.cmd_channel.as_str(), r)
+    };
+    let wall_s = t0.elapsed().as_secs_f64();
+    if let Some(e) = write_err {
+        return Err(e).context("writing the replayed run");
+    }
+    if let Some(w) = writer {
+        w.finish().context("finishing the replayed run")?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(std::process::ExitCode::SUCCESS);
+    }
+    println!(
+        "{kind}: replayed {} steps ({:.3} s of recorded time in {:.3} s): {} scans, {} frames, {} odometry",
+        report.steps,
+        report.span_us as f64 / 1e6,
+        wall_s,
+        report.scans,
+        report.frames,
+        report.odometry
+    );
+    let c = &report.comparison;
+    if report.commands > 0 {
+        println!(
+            "compared {} steps with the {} commands recorded on {cmd_source}: {} differ, \
+             max |dv| {:.6} m/s, max |dw| {:.6} rad/s, mean |dv| {:.6} m/s, mean |dw| {:.6} rad/s",
+            c.compared,
+            report.commands,
+            c.differing,
+            c.max_abs_dv_mps,
+            c.max_abs_domega_radps,
+            c.mean_abs_dv_mps,
+            c.mean_abs_domega_radps
+        );
+    } else {
+        println!("no commands recorded on {cmd_source} to compare with");
+    }
+    if report.rejected > 0 {
+        println!(
+            "{} messages could not be used; the first: {}",
+            report.rejected,
+            report.first_rejection.as_deref().unwrap_or("")
+        );
+    }
+    if let Some(damage) = &report.damage {
+        println!(
+            "file damaged: {damage}; the readable prefix ({} steps) was replayed",
+            report.steps
+        );
+    }
+    Ok(std::process::ExitCode::SUCCESS)
 }

@@ -11,6 +11,8 @@
 //! message encoding `ros1`, payloads are the ROS 1 serialisation of
 //! [`agrinav_lcm_types::ros1`] types.
 
+pub mod bag;
+pub mod external;
 pub mod run;
 
 use agrinav_controller::step::{Inputs, Outputs};
