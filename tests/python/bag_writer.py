@@ -3,7 +3,9 @@ on /scan at 10 Hz (one 0.4 rad wide obstacle 1.2 m away, open field at 6 m elsew
 frames (raw rgb8 Images, or CompressedImages from a given JPEG), a recorded /cmd_vel 20 ms after
 each scan and /odom.
 
-    bag_writer.py OUT.bag --scans N [--jpeg FILE] [--cmd-v V]
+    bag_writer.py OUT.bag --scans N [--jpeg FILE] [--cmd-v V] [--no-odom]
+
+Times are exact integers of nanoseconds: scan i at T0 + i * 100 ms, its frame 5 ms before.
 """
 
 import argparse
@@ -16,7 +18,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CompressedImage, Image, LaserScan
 
 N_BEAMS = 720
-T0 = 1_700_000_000.0
+T0_S = 1_700_000_000
 
 
 def scan(i, t):
@@ -48,25 +50,27 @@ def main():
     ap.add_argument("--scans", type=int, default=30)
     ap.add_argument("--jpeg")
     ap.add_argument("--cmd-v", type=float, default=0.1)
+    ap.add_argument("--no-odom", action="store_true")
     a = ap.parse_args()
     jpeg = open(a.jpeg, "rb").read() if a.jpeg else None
     with rosbag.Bag(a.out, "w") as bag:
         for i in range(a.scans):
-            t = rospy.Time.from_sec(T0 + 0.1 * i)
+            t = rospy.Time(T0_S + i // 10, (i % 10) * 100_000_000)
             if jpeg is None:
-                bag.write("/camera/image_raw", image(t), t - rospy.Duration(0.005))
+                bag.write("/camera/image_raw", image(t), t - rospy.Duration(0, 5_000_000))
             else:
                 c = CompressedImage()
                 c.header.stamp, c.format, c.data = t, "jpeg", jpeg
-                bag.write("/camera/image_raw/compressed", c, t - rospy.Duration(0.005))
-            o = Odometry()
-            o.header.stamp = t
-            o.twist.twist.linear.x = a.cmd_v
-            bag.write("/odom", o, t - rospy.Duration(0.002))
+                bag.write("/camera/image_raw/compressed", c, t - rospy.Duration(0, 5_000_000))
+            if not a.no_odom:
+                o = Odometry()
+                o.header.stamp = t
+                o.twist.twist.linear.x = a.cmd_v
+                bag.write("/odom", o, t - rospy.Duration(0, 2_000_000))
             bag.write("/scan", scan(i, t), t)
             cmd = Twist()
             cmd.linear.x = a.cmd_v
-            bag.write("/cmd_vel", cmd, t + rospy.Duration(0.02))
+            bag.write("/cmd_vel", cmd, t + rospy.Duration(0, 20_000_000))
 
 
 if __name__ == "__main__":
