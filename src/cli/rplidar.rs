@@ -6,6 +6,7 @@
 use super::common::ConfigArgs;
 use agrinav_bridge::record::RecorderOptions;
 use agrinav_bridge::record::run::RunRecorder;
+use agrinav_bridge::rplidar::publish::ScanPublisher;
 use agrinav_bridge::rplidar::{DriverOptions, ModeChoice, Resync, Rplidar, S2_BAUD};
 use agrinav_controller::lidar::Scan;
 use agrinav_controller::step::recording::RecordedStep;
@@ -69,6 +70,29 @@ struct ScanArgs {
     /// zstd chunks; a crash loses at most the last chunk).
     #[arg(long, value_name = "FILE.mcap")]
     record: Option<std::path::PathBuf>,
+    /// Publish every scan: `lcm` (bot_core.planar_lidar_t on --lcm-channel) or `ros`
+    /// (sensor_msgs/LaserScan on --ros-topic, registered with the ROS master).
+    #[arg(long, value_name = "lcm|ros", value_parser = ["lcm", "ros"])]
+    publish: Option<String>,
+    /// LCM provider URL for --publish lcm; empty means liblcm's default ($LCM_DEFAULT_URL).
+    #[arg(long, default_value = "")]
+    lcm_url: String,
+    /// LCM channel for --publish lcm.
+    #[arg(long, default_value = "LIDAR")]
+    lcm_channel: String,
+    /// Master URI for --publish ros; defaults to $ROS_MASTER_URI, then http://localhost:11311.
+    #[arg(long)]
+    master_uri: Option<String>,
+    /// Topic for --publish ros.
+    #[arg(long, default_value = "/scan")]
+    ros_topic: String,
+    /// ROS node name for --publish ros.
+    #[arg(long, default_value = "rplidar")]
+    ros_node_name: String,
+    /// --publish ros: after advertising, wait this long (ms) before scanning, so subscribers
+    /// that are already registered connect before the first scan.
+    #[arg(long, default_value_t = 500)]
+    publish_delay_ms: u64,
     /// Close (and flush) a recording chunk after this many KiB of messages (or 1 s).
     #[arg(long, default_value_t = 1024)]
     record_chunk_kib: u64,
@@ -217,6 +241,25 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
             .unwrap_or_else(|_| ModeChoice::Name(s.to_string())),
     };
     let l = open(&a.port, opts)?;
+    // Before the scan starts: a ROS subscriber may take a while to connect, and scans that
+    // pile up meanwhile would overflow the publisher's queue.
+    let mut publisher = match a.publish.as_deref() {
+        Some("lcm") => Some(
+            ScanPublisher::lcm(&a.lcm_url, &a.lcm_channel)
+                .with_context(|| format!("opening LCM at {:?}", a.lcm_url))?,
+        ),
+        Some(_) => {
+            let master = a
+                .master_uri
+                .clone()
+                .or_else(|| std::env::var("ROS_MASTER_URI").ok())
+                .unwrap_or_else(|| "http://localhost:11311".into());
+            let p = ScanPublisher::ros(&master, &a.ros_node_name, &a.ros_topic)?;
+            p.settle(std::time::Duration::from_millis(a.publish_delay_ms));
+            Some(p)
+        }
+        None => None,
+    };
     let mut st = l
         .start_scan(&choice)
         .with_context(|| format!("starting a scan on {}", a.port.port))?;
@@ -273,9 +316,14 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
         st.next_scan(&mut scan)
             .with_context(|| format!("after {n} scan(s), {:?}", st.stats()))?;
         n += 1;
-        if let Some(r) = recorder.as_mut() {
+        if recorder.is_some() || publisher.is_some() {
             let msg = st.laserscan_msg(&scan, (n - 1) as u32, &a.frame_id);
-            r.scan(&msg, scan.stamp_us).context("recording")?;
+            if let Some(r) = recorder.as_mut() {
+                r.scan(&msg, scan.stamp_us).context("recording")?;
+            }
+            if let Some(p) = publisher.as_mut() {
+                p.publish(&msg).context("publishing")?;
+            }
         }
         if let Some((ctl, outputs)) = controller.as_mut() {
             // One step per scan, at the scan's stamp: the LiDAR-only robot of §3.
@@ -324,6 +372,9 @@ fn scan(a: ScanArgs) -> Result<std::process::ExitCode> {
     }
     let stats = st.stats();
     st.stop()?;
+    if let Some(p) = publisher {
+        p.close();
+    }
     if let Some(r) = recorder {
         let steps = r.steps();
         r.finish().context("finishing the recording")?;

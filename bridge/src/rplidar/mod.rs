@@ -20,6 +20,7 @@ pub mod encode;
 pub mod laserscan;
 pub mod node;
 pub mod protocol;
+pub mod publish;
 pub mod stream;
 
 pub use driver::{
