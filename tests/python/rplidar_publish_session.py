@@ -31,14 +31,18 @@ def main():
     lc.subscribe("LIDAR", lambda ch, data: got.append(bot_core.planar_lidar_t.decode(data)))
     emu = subprocess.Popen([a.emulator], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     port = emu.stdout.readline().strip()
+    # stdout to a file: the JSON scans would fill a pipe that is only read at the end.
+    printed = open(a.out + ".stdout", "w+")
     proc = subprocess.Popen([a.agrinav, "rplidar", "scan", "--port", port, "--count", str(a.count), "--json",
-                             "--publish", "lcm", "--lcm-url", URL], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "--publish", "lcm", "--lcm-url", URL], stdout=printed, stderr=subprocess.PIPE,
                             text=True)
     deadline = time.monotonic() + 60
     while proc.poll() is None and time.monotonic() < deadline:
         if select.select([lc.fileno()], [], [], 0.05)[0]:
             lc.handle()
-    out, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=30)
+    printed.seek(0)
+    out = printed.read()
     end = time.monotonic() + 1.0
     while time.monotonic() < end:
         if select.select([lc.fileno()], [], [], 0.05)[0]:
