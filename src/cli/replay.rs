@@ -1,5 +1,8 @@
-//! `agrinav replay FILE.mcap`: feeds a recorded run's inputs through the controller (in order,
-//! as fast as possible) and reports every output that differs from the recorded one.
+//! `agrinav replay FILE`: feeds a recording's inputs through the controller (in order, as fast
+//! as possible). An agrinav run recording (MCAP, `--record` of `sim`, `lcm`, `ros`, `rplidar`):
+//! every output that differs from the recorded one is reported (exit status 1). A ROS 1 bag or
+//! an LCM event log (told apart by their first bytes): one step per scan, compared with the
+//! recorded drive commands when there are any.
 
 use super::common::ConfigArgs;
 use agrinav_bridge::record::external::{self, BagTopics, ExternalReport, LcmChannels};
@@ -33,7 +36,8 @@ pub fn finish_recording(rec: Option<SharedRecorder>, path: Option<&Path>) -> Res
 /// Arguments of `agrinav replay`.
 #[derive(clap::Args)]
 pub struct ReplayArgs {
-    /// A run recorded with `--record` (MCAP; topics /agrinav/step and /agrinav/outputs_canonical).
+    /// A run recorded with `--record` (MCAP; topics /agrinav/step and /agrinav/outputs_canonical),
+    /// a ROS 1 bag (`#ROSBAG V2.0`) or an LCM event log.
     file: PathBuf,
     #[command(flatten)]
     cfg: ConfigArgs,
@@ -83,7 +87,9 @@ pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
     {
         return run_external(&a, &bytes);
     }
+    let t_read = std::time::Instant::now();
     let recorded = run::read_run(&bytes);
+    let read_s = t_read.elapsed().as_secs_f64();
     // The recorded configuration unless `--config` names another (`--set` applies to either).
     let cfg = match (&a.cfg.config, &recorded.config_toml) {
         (None, Some(text)) => Config::from_toml_str(text)
@@ -129,6 +135,16 @@ pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
         report.compared,
         report.differences.len()
     );
+    if sim_s > 0.0 && wall_s > 0.0 {
+        eprintln!(
+            "agrinav: {:.1} simulated s per wall s stepping ({:.1} including the {:.3} s of \
+             reading {} bytes)",
+            sim_s / wall_s,
+            sim_s / (wall_s + read_s),
+            read_s,
+            bytes.len()
+        );
+    }
     for d in report.differences.iter().take(a.show) {
         println!(
             "step {} (t = {} us):\n  recorded: {}\n  replayed: {}",
