@@ -27,7 +27,7 @@ enum RplidarCmd {
     /// Print device info, health, sample rate and scan modes.
     Info(InfoArgs),
     /// Stream scans (one per rotation).
-    Scan(ScanArgs),
+    Scan(Box<ScanArgs>),
 }
 
 #[derive(clap::Args)]
@@ -129,7 +129,7 @@ struct ScanArgs {
 pub fn run(a: RplidarArgs) -> Result<std::process::ExitCode> {
     match a.cmd {
         RplidarCmd::Info(i) => info(i),
-        RplidarCmd::Scan(s) => scan(s),
+        RplidarCmd::Scan(s) => scan(*s),
     }
 }
 

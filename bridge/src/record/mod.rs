@@ -45,7 +45,12 @@ pub enum RecordError {
 
 /// A hook a node calls after every controller step with the step's inputs and outputs (to
 /// record them, see [`run::SharedRecorder::observer`]).
-pub struct StepObserver(pub Box<dyn FnMut(&Inputs<'_>, &Outputs) + Send>);
+pub struct StepObserver(pub Box<dyn StepHook>);
+
+/// What a [`StepObserver`] calls: any `FnMut(&Inputs, &Outputs) + Send`.
+pub trait StepHook: FnMut(&Inputs<'_>, &Outputs) + Send {}
+
+impl<F: FnMut(&Inputs<'_>, &Outputs) + Send> StepHook for F {}
 
 impl StepObserver {
     /// Calls the hook.
