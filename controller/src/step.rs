@@ -18,7 +18,7 @@ pub mod recording;
 use crate::config::{Config, ConfigError, Validate, require_positive};
 use crate::control::arbiter::{Arbiter, ArbiterState, LidarSummary, VisionSummary};
 pub use crate::control::arbiter::{Mode, Reason};
-use crate::control::heading::{HeadingInput, eq14_dead_reckoning, eq18_next_heading};
+use crate::control::heading::{eq14_dead_reckoning, eq18_pursuit_yaw_rate};
 pub use crate::control::safety::SafetyFlags;
 use crate::control::safety::{Safety, SafetyInput, SafetyState};
 use crate::control::wheel_speeds;
@@ -325,10 +325,18 @@ pub struct StepState {
     pub odom_xy_m: [f64; 2],
     /// τ_rows of that frame (m, + = track centre line on the left).
     pub track_offset_m: f64,
+    /// The navigation point C of that frame (Fig. 7) in the odometry frame (m); `None` while no
+    /// track is in view.
+    #[serde(default)]
+    pub nav_point_odom_m: Option<[f64; 2]>,
     /// Yaw rate commanded last step (rad/s), the fallback for Eq. (14) without odometry.
     pub last_omega_radps: f64,
     /// The VFH+ planner's previous direction (state of the LiDAR pipeline).
     pub planner_previous_rad: Option<f64>,
+    /// Mean filtered H of the track class in the newest frame with a track (state of the vision
+    /// pipeline: the memory of `track_polarity = auto`).
+    #[serde(default)]
+    pub track_hue_level: Option<f64>,
     /// Steps run.
     pub steps: u64,
 }
@@ -395,6 +403,7 @@ impl Controller {
     pub fn reset(&mut self) {
         self.set_lidar_pose(None);
         self.lidar.reset();
+        self.vision.set_track_level(None);
         self.arbiter.reset();
         self.safety.reset();
         self.state = StepState::default();
@@ -405,6 +414,7 @@ impl Controller {
     pub fn snapshot(&self) -> ControllerState {
         let mut step = self.state.clone();
         step.planner_previous_rad = self.lidar.previous_direction_rad();
+        step.track_hue_level = self.vision.track_level();
         ControllerState {
             step,
             arbiter: self.arbiter.state.clone(),
@@ -419,6 +429,7 @@ impl Controller {
         self.state.clone_from(&state.step);
         self.lidar
             .set_previous_direction_rad(state.step.planner_previous_rad);
+        self.vision.set_track_level(state.step.track_hue_level);
         self.arbiter.state.clone_from(&state.arbiter);
         self.safety.state = state.safety;
     }
@@ -519,7 +530,7 @@ impl Controller {
             track_found: self.state.vision.track_found,
         });
         let decision = self.arbiter.decide(lidar.as_ref(), vision.as_ref());
-        let (v_cmd, w_cmd) = self.command(decision.mode, odometry.as_ref());
+        let (v_cmd, w_cmd) = self.command(decision.mode);
         let safe = self.safety.apply(&SafetyInput {
             decision,
             v_mps: v_cmd,
@@ -662,21 +673,31 @@ impl Controller {
                 st.odom_xy_m[1] + cos_h * o.lateral_offset_m,
             ]);
             st.track_offset_m = o.lateral_offset_m;
+            st.nav_point_odom_m = o.nav_point_m.map(|c| {
+                [
+                    st.odom_xy_m[0] + cos_h * c[0] - sin_h * c[1],
+                    st.odom_xy_m[1] + sin_h * c[0] + cos_h * c[1],
+                ]
+            });
         } else if !o.track_found {
             st.track_angle_odom_rad = None;
+            st.nav_point_odom_m = None;
         }
         true
     }
 
     /// The command (v, ω) before the safety layer for the arbiter's mode.
     ///
-    /// Track (α_rows = 1): Eq. (18) first branch gives the next heading from β_rows and τ_rows
-    /// of the newest frame; ω turns the robot there in one step period (the paper's reading of
-    /// "θ_{v,k+1}"), v is the fuzzy controller's v (Eq. 29). Without ground geometry (no camera
-    /// model fit) the fuzzy angle θ (Table 3) steers instead. Avoid (α_rows = 0): Eq. (14) with
-    /// the yaw rate that turns the robot to the planner's direction in one period, at the
-    /// planner's speed. Both are then limited by the safety layer.
-    fn command(&self, mode: Mode, odometry: Option<&Odometry>) -> (f64, f64) {
+    /// Track (α_rows = 1): v is the fuzzy controller's v (Eq. 29); ω steers towards the
+    /// navigation point C of the newest frame (Eq. 16, C measured on the centre line, see
+    /// `track_geometry::navigation_point`), kept in the odometry frame so that the robot's motion
+    /// since the frame is accounted for (the role of Eq. 17's `v Δt`), with the pure-pursuit law
+    /// of `control::heading::eq18_pursuit_yaw_rate` (our reading of Eq. 15/18, see there).
+    /// Without ground geometry (no camera model fit) the fuzzy angle θ (Table 3) steers instead,
+    /// turning there in one period. Avoid (α_rows = 0): Eq. (14) with the yaw rate that turns
+    /// the robot to the planner's direction in one period, at the planner's speed. Both are then
+    /// limited by the safety layer.
+    fn command(&self, mode: Mode) -> (f64, f64) {
         let st = &self.state;
         let period = self.cfg.step.period_s;
         match mode {
@@ -686,28 +707,18 @@ impl Controller {
                 } else {
                     0.0
                 };
-                let turn = match st.track_angle_odom_rad {
-                    Some(beta) => {
-                        let u = HeadingInput {
-                            v_mps: odometry.map_or(self.safety.state.last_v_mps, |o| o.v_mps),
-                            yaw_rate_rad_s: odometry
-                                .map_or(st.last_omega_radps, |o| o.yaw_rate_radps),
-                            tau_rows_m: st.track_offset_m,
-                            tracking: true,
-                        };
-                        let next = eq18_next_heading(
-                            st.heading_rad,
-                            beta,
-                            &u,
-                            self.cfg.control.lookahead_m,
-                            period,
-                        );
-                        wrap_angle_rad(next - st.heading_rad)
+                let omega = match st.nav_point_odom_m {
+                    Some(c) => {
+                        let (dx, dy) = (c[0] - st.odom_xy_m[0], c[1] - st.odom_xy_m[1]);
+                        let alpha = wrap_angle_rad(dy.atan2(dx) - st.heading_rad);
+                        eq18_pursuit_yaw_rate(v_vis, alpha, dx.hypot(dy))
                     }
-                    None if st.vision.track_found => (st.vision.theta_vis_deg - 90.0).to_radians(),
+                    None if st.vision.track_found => {
+                        (st.vision.theta_vis_deg - 90.0).to_radians() / period
+                    }
                     None => 0.0,
                 };
-                (v_vis, turn / period)
+                (v_vis, omega)
             }
             Mode::Avoid => {
                 let Some(d) = st.lidar.direction_rad else {

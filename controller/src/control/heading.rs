@@ -4,6 +4,17 @@
 //! the odometry frame). Departure from the paper: Eq. (16)-(18) print `α sin(...)`, which is
 //! `arcsin` (the angle whose sine is the lateral offset over the look-ahead, Fig. 7); Eq. (18)'s
 //! "others" branch prints `θ_{v,k} + θ_{v,k} Δt`, which is Eq. (14) `θ_{v,k} + θ̇_{v,k} Δt`.
+//!
+//! Second departure, Eq. (15): as printed, `θ_{v,k+1} = β_rows + α` with Eq. (16)-(17) mirrors
+//! the heading error every step (for τ = 0, `θ_{k+1} − β ≈ (1 − vΔt/l_AC)(β − θ_k)`): in closed
+//! loop the robot weaves and only half of τ_rows is corrected (a lateral time constant of
+//! 2 l_AC / v). Eq. (16)-(17) compute the bearing of the navigation point C from the robot's
+//! heading — `γ + τ_rows` is C's lateral offset in the robot frame when C lies `l_AC − vΔt` along
+//! the track from where the robot will be — so we add α to the robot's heading,
+//! `θ_{v,k+1} = θ_{v,k} + α`. That is pure pursuit of C: the heading error decays by `vΔt/l_AC`
+//! per step and the robot settles on `β_rows + asin(τ_rows/l_AC)`, converging onto the line with
+//! a time constant `l_AC / v`. (It is the paper's Eq. (15) if β_rows there is read relative to
+//! the robot's heading.)
 
 use crate::math::{Real, wrap_angle_rad};
 
@@ -45,13 +56,15 @@ pub fn eq16_alpha(gamma_m: Real, tau_rows_m: Real, lookahead_m: Real) -> Real {
         .asin()
 }
 
-/// Eq. (15): `θ_{v,k+1} = β_rows + α`.
-pub fn eq15_heading(beta_rows_rad: Real, alpha_rad: Real) -> Real {
-    wrap_angle_rad(beta_rows_rad + alpha_rad)
+/// Eq. (15), with the module's departure: `θ_{v,k+1} = θ_{v,k} + α`, the robot turned towards the
+/// navigation point C (the paper prints `β_rows + α`, which makes the loop weave).
+pub fn eq15_heading(theta_k_rad: Real, alpha_rad: Real) -> Real {
+    wrap_angle_rad(theta_k_rad + alpha_rad)
 }
 
-/// Eq. (18): the next heading. Tracking: Eq. (15)-(17) towards the guide line of direction
-/// `beta_rows_rad`; otherwise Eq. (14).
+/// Eq. (18): the next heading. Tracking: Eq. (15)-(17) towards the navigation point C on the
+/// guide line of direction `beta_rows_rad` (see the module doc for how Eq. (15) is read);
+/// otherwise Eq. (14).
 pub fn eq18_next_heading(
     theta_k_rad: Real,
     beta_rows_rad: Real,
@@ -61,10 +74,25 @@ pub fn eq18_next_heading(
 ) -> Real {
     if u.tracking {
         let gamma = eq17_gamma(lookahead_m, u.v_mps, dt_s, beta_rows_rad, theta_k_rad);
-        eq15_heading(beta_rows_rad, eq16_alpha(gamma, u.tau_rows_m, lookahead_m))
+        eq15_heading(theta_k_rad, eq16_alpha(gamma, u.tau_rows_m, lookahead_m))
     } else {
         eq14_dead_reckoning(theta_k_rad, u.yaw_rate_rad_s, dt_s)
     }
+}
+
+/// Eq. (18), tracking branch, as the controller steers: the yaw rate that takes the robot along
+/// the circular arc through the navigation point C, `ω = 2 v sin α / l`, where α is C's bearing
+/// from the robot's heading (Eq. 16: `sin α` is C's lateral offset over the distance l to it).
+///
+/// Departure from the paper: Eq. (15)/(18) give the heading θ_{v,k+1} to hold at the next frame,
+/// and turning to it within one period makes the robot chase C with its nose: on a bend of
+/// radius R it then settles on the inside, at radius √(R² − l²) (12 cm inside a 1.07 m bend at
+/// l = 0.5 m). The arc through C is exact on straights and circular bends, and on a straight
+/// gives the critically damped lateral loop (ζ = 0.71, ω_n = √2 v / l). With v = 0 the robot
+/// does not turn (it stands on the track waiting for the fuzzy speed). Distances under 1 mm are
+/// treated as 1 mm.
+pub fn eq18_pursuit_yaw_rate(v_mps: Real, alpha_rad: Real, distance_m: Real) -> Real {
+    2.0 * v_mps * alpha_rad.sin() / distance_m.max(1e-3)
 }
 
 #[cfg(test)]
@@ -99,8 +127,9 @@ mod tests {
             tau_rows_m: 0.01,
             tracking: true,
         };
+        // θ = 0, β = 30°: α = 30° (as in eq15_to_17_by_hand), added to the robot's heading.
         let h = eq18_next_heading(0.0, 30f64.to_radians(), &tracking, 0.5, 0.1);
-        assert!((h - 60f64.to_radians()).abs() < 1e-12);
+        assert!((h - 30f64.to_radians()).abs() < 1e-12);
         // On the line and aligned: heading stays on the line.
         let aligned = HeadingInput {
             tau_rows_m: 0.0,
@@ -112,5 +141,36 @@ mod tests {
             ..tracking
         };
         assert!((eq18_next_heading(0.0, 1.0, &lost, 0.5, 0.1) - 0.07).abs() < 1e-15);
+    }
+
+    /// Closed loop on a unicycle that reaches the commanded heading each step: starting 0.2 m
+    /// right of the line y = 0 and 20° off, the robot converges onto the line without weaving
+    /// (the printed Eq. (15), `β + α`, flips the heading error's sign every step).
+    #[test]
+    fn eq18_closed_loop_converges_onto_the_line_without_weaving() {
+        let (v, dt, l) = (0.2, 0.1, 0.5);
+        let (mut y, mut theta) = (-0.2f64, -20f64.to_radians());
+        let mut sign_flips = 0;
+        let mut last_err = theta;
+        for _ in 0..300 {
+            let u = HeadingInput {
+                v_mps: v,
+                yaw_rate_rad_s: 0.0,
+                tau_rows_m: -y, // the line lies on the robot's left when y < 0
+                tracking: true,
+            };
+            theta = eq18_next_heading(theta, 0.0, &u, l, dt);
+            y += v * dt * theta.sin();
+            if theta * last_err < 0.0 && theta.abs() > 1e-3 {
+                sign_flips += 1;
+            }
+            last_err = theta;
+        }
+        assert!(y.abs() < 1e-3, "lateral offset {y}");
+        assert!(theta.abs() < 1e-3, "heading {theta}");
+        assert!(
+            sign_flips <= 1,
+            "heading error changed sign {sign_flips} times"
+        );
     }
 }

@@ -9,7 +9,10 @@
 //! 3. an obstacle inside `safety.stop_distance_m` in the direction of travel (commanded v > 0);
 //! 4. the arbiter found nobody able to steer (camera stale and LiDAR has no passable direction).
 //!
-//! Stops are immediate (v = ω = 0). Otherwise the command is clamped to the robot's speed and
+//! Stops are immediate (v = ω = 0), with one exception: an obstacle stop (3) while avoiding keeps
+//! the planner's yaw rate (limited), so the robot turns on the spot towards the passable
+//! direction instead of standing before the obstacle for ever (turning on the spot is not
+//! travel towards it, and the planner only picks directions whose rays are free). Otherwise the command is clamped to the robot's speed and
 //! yaw-rate limits (`control.max_speed_mps`, `control.max_yaw_rate_rps`: one limit, one place),
 //! then the change of v from the previous output is limited to `safety.max_accel_mps2 · Δt`.
 //!
@@ -161,6 +164,16 @@ pub struct Safety {
 }
 
 impl Safety {
+    /// `control.max_yaw_rate_rps` applied to ω, flagged when it bites.
+    fn limit_yaw_rate(&self, w: f64, flags: &mut SafetyFlags) -> f64 {
+        if w.abs() > self.max_yaw_rate_radps {
+            flags.insert(SafetyFlags::YAW_RATE_LIMITED);
+            w.clamp(-self.max_yaw_rate_radps, self.max_yaw_rate_radps)
+        } else {
+            w
+        }
+    }
+
     /// A new safety layer for `cfg.safety` and the robot limits of `cfg.control`, robot at rest.
     pub fn new(cfg: &Config) -> Self {
         Safety {
@@ -232,11 +245,18 @@ impl Safety {
                 flags.insert(SafetyFlags::STOP_CAMERA_STALE);
             }
             self.state.last_v_mps = 0.0;
+            let turn_on_the_spot =
+                reason == Reason::ObstacleInStopDistance && inp.decision.mode == Mode::Avoid;
+            let omega_radps = if turn_on_the_spot {
+                self.limit_yaw_rate(w_finite, &mut flags)
+            } else {
+                0.0
+            };
             return SafetyOutput {
                 mode,
                 reason,
                 v_mps: 0.0,
-                omega_radps: 0.0,
+                omega_radps,
                 flags,
             };
         }
@@ -251,11 +271,7 @@ impl Safety {
             v = v.clamp(last - max_dv, last + max_dv);
             flags.insert(SafetyFlags::ACCEL_LIMITED);
         }
-        let mut w = w_finite;
-        if w.abs() > self.max_yaw_rate_radps {
-            w = w.clamp(-self.max_yaw_rate_radps, self.max_yaw_rate_radps);
-            flags.insert(SafetyFlags::YAW_RATE_LIMITED);
-        }
+        let w = self.limit_yaw_rate(w_finite, &mut flags);
         self.state.last_v_mps = v;
         SafetyOutput {
             mode: inp.decision.mode,
@@ -335,6 +351,17 @@ mod tests {
         i.v_mps = 0.04;
         i.nearest_ahead_m = Some(0.21);
         assert_eq!(s.apply(&i).mode, Mode::Track);
+        // While avoiding, the stop keeps the planner's (limited) yaw rate: it turns on the spot.
+        i.nearest_ahead_m = Some(0.2);
+        i.decision.mode = Mode::Avoid;
+        i.omega_radps = 9.0;
+        let o = s.apply(&i);
+        assert_eq!(
+            (o.mode, o.reason, o.v_mps, o.omega_radps),
+            (Mode::Stop, Reason::ObstacleInStopDistance, 0.0, 1.5)
+        );
+        assert!(o.flags.contains(SafetyFlags::STOP_OBSTACLE));
+        assert!(o.flags.contains(SafetyFlags::YAW_RATE_LIMITED));
     }
 
     #[test]

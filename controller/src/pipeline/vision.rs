@@ -13,9 +13,13 @@ use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
 use crate::vision::hue::hue_row;
 use crate::vision::mean_filter::{MeanScratch, mean_filter_streaming};
-use crate::vision::otsu::{binarize, bottom_centre_is_above, histogram, otsu_threshold};
+use crate::vision::otsu::{
+    binarize, bottom_centre_is_above, class_means, histogram, otsu_threshold,
+};
 use crate::vision::scan_lines::{ScanLine, scan_lines};
-use crate::vision::track_geometry::{TrackRun, centre_points, fit_track, track_runs};
+use crate::vision::track_geometry::{
+    TrackRun, centre_points, fit_track, navigation_point, near_part, track_runs,
+};
 use crate::vision::{Breakpoints, TrackPolarity, VisionConfig};
 use serde::Serialize;
 
@@ -96,6 +100,9 @@ pub struct VisionOutcome {
     pub track_angle_rad: f64,
     /// Centre-line points used by the fit.
     pub geometry_points: u32,
+    /// The navigation point C (robot frame, m) at `control.lookahead_m` on the centre line, when
+    /// the geometry is valid (`track_geometry::navigation_point`).
+    pub nav_point_m: Option<[f64; 2]>,
     /// Mean-filter window used (px).
     pub mean_window_px: u32,
     /// Diamond radius used (px).
@@ -128,6 +135,7 @@ impl VisionOutcome {
             lateral_offset_m: 0.0,
             track_angle_rad: 0.0,
             geometry_points: 0,
+            nav_point_m: None,
             mean_window_px: 0,
             diamond_radius_px: 0,
             pc_left_breakpoints: Breakpoints::default(),
@@ -153,6 +161,8 @@ struct SizeParams {
 #[derive(Debug, Clone)]
 pub struct VisionPipeline {
     cfg: VisionConfig,
+    lookahead_m: f64,
+    track_level: Option<f64>,
     rules: RuleTable,
     base_camera: Result<CameraModel, String>,
     size: Option<SizeParams>,
@@ -177,6 +187,8 @@ impl VisionPipeline {
             rules: cfg.rules(),
             base_camera: cfg.camera.model().map_err(|e| e.to_string()),
             cfg,
+            lookahead_m: config.control.lookahead_m,
+            track_level: None,
             size: None,
             undistorted: Vec::new(),
             hue: Vec::new(),
@@ -189,6 +201,17 @@ impl VisionPipeline {
             ground: Vec::new(),
             outcome: VisionOutcome::empty(),
         }
+    }
+
+    /// Mean filtered H (0-255) of the track class in the newest frame with a track: the memory
+    /// of `track_polarity = auto`. Part of the controller's state (snapshots carry it).
+    pub fn track_level(&self) -> Option<f64> {
+        self.track_level
+    }
+
+    /// Sets the memory of [`VisionPipeline::track_level`] (restoring a snapshot; `None` forgets).
+    pub fn set_track_level(&mut self, level: Option<f64>) {
+        self.track_level = level;
     }
 
     /// The configuration in use.
@@ -313,7 +336,13 @@ impl VisionPipeline {
         let above = match self.cfg.track_polarity {
             TrackPolarity::Above => true,
             TrackPolarity::Below => false,
-            TrackPolarity::Auto => bottom_centre_is_above(&self.mean, w, h, otsu.cut),
+            TrackPolarity::Auto => {
+                let (below, above) = class_means(&hist, otsu.cut);
+                match self.track_level {
+                    Some(t) => (above - t).abs() <= (below - t).abs(),
+                    None => bottom_centre_is_above(&self.mean, w, h, otsu.cut),
+                }
+            }
         };
         binarize(&self.mean, otsu.cut, above, &mut self.binary);
         if !otsu.valid {
@@ -359,7 +388,7 @@ impl VisionPipeline {
             camera,
             &mut self.ground,
         );
-        let line = fit_track(&self.ground);
+        let line = fit_track(near_part(&self.ground, self.cfg.fit_depth_m));
 
         let enough =
             track_pixels as f64 >= self.cfg.min_track_fraction * (w * h) as f64 && track_pixels > 0;
@@ -373,6 +402,10 @@ impl VisionPipeline {
             TrackStatus::Found
         };
         let found = status == TrackStatus::Found;
+        if found && otsu.valid {
+            let (below, above_mean) = class_means(&hist, otsu.cut);
+            self.track_level = Some(if above { above_mean } else { below });
+        }
         out.stamp_us = frame.stamp_us;
         out.width = frame.width;
         out.height = frame.height;
@@ -392,6 +425,9 @@ impl VisionPipeline {
         out.lateral_offset_m = line.map_or(0.0, |l| l.lateral_offset_m);
         out.track_angle_rad = line.map_or(0.0, |l| l.track_angle_rad);
         out.geometry_points = line.map_or(0, |l| l.points as u32);
+        out.nav_point_m = line
+            .and_then(|l| navigation_point(&self.ground, &l, self.lookahead_m))
+            .map(|c| [c.x, c.y]);
         out.mean_window_px = sp.window;
         out.diamond_radius_px = sp.radius;
         out.pc_left_breakpoints = sp.left;

@@ -90,8 +90,11 @@ pub enum TrackPolarity {
     Above,
     /// Track pixels have filtered H at or below the threshold.
     Below,
-    /// Whichever class holds the majority of a small patch at the bottom centre of the frame,
-    /// where the robot stands on its track.
+    /// On the first frame with a track, whichever class holds the majority of a small patch at
+    /// the bottom centre of the frame, where the robot stands on its track; after that, the
+    /// class whose mean filtered H is nearer the track class's mean of the previous frame with
+    /// a track (the track's colour does not change, but on a bend the bottom centre can lie
+    /// off the track, and choosing by it there flips the mask to the ground).
     Auto,
 }
 
@@ -228,6 +231,12 @@ pub struct VisionConfig {
     pub speed_gain_mps: f64,
     /// Smallest share of eroded track pixels in the frame for `track_found`.
     pub min_track_fraction: f64,
+    /// Depth of ground (m, along the robot's x) over which the centre line is fitted for τ_rows
+    /// and β_rows, from the nearest visible centre point. The paper does not say which rows it
+    /// uses; fitting every visible row lets a bend far ahead tilt the line and pull the robot
+    /// off a straight before the bend starts (and turn it the wrong way first). 0.5 m keeps the
+    /// fit on the local tangent; `track` and `orchard` justify it (BENCHMARKS.md, co-simulation).
+    pub fit_depth_m: f64,
 }
 
 impl Default for VisionConfig {
@@ -248,6 +257,7 @@ impl Default for VisionConfig {
             rule_table: RuleTableName::Symmetric,
             custom_v: sym.v,
             custom_theta_deg: sym.theta_deg,
+            fit_depth_m: 0.5,
             speed_gain_mps: 0.5,
             min_track_fraction: 0.005,
         }
@@ -326,6 +336,7 @@ impl Validate for VisionConfig {
         }
         require_positive(&f("track_width_m"), self.track_width_m)?;
         require_positive(&f("speed_gain_mps"), self.speed_gain_mps)?;
+        require_positive(&f("fit_depth_m"), self.fit_depth_m)?;
         crate::config::require_in_range(
             &f("min_track_fraction"),
             self.min_track_fraction,

@@ -105,6 +105,25 @@ pub fn binarize(src: &[u8], cut: u8, above: bool, dst: &mut Vec<u8>) {
     }
 }
 
+/// Mean level of each class of the split at `cut`: `(below_or_at, above)`; a class with no pixels
+/// gets the cut itself.
+pub fn class_means(hist: &[u32; 256], cut: u8) -> (f64, f64) {
+    let (mut n, mut sum) = ([0u64; 2], [0u64; 2]);
+    for (i, &c) in hist.iter().enumerate() {
+        let k = usize::from(i > usize::from(cut));
+        n[k] += u64::from(c);
+        sum[k] += u64::from(c) * i as u64;
+    }
+    let mean = |k: usize| {
+        if n[k] == 0 {
+            f64::from(cut)
+        } else {
+            sum[k] as f64 / n[k] as f64
+        }
+    };
+    (mean(0), mean(1))
+}
+
 /// `track_polarity = auto`: is the class under the bottom centre of the frame the upper one?
 /// Votes over a patch `max(1, h/20)` rows high and `max(1, w/20)` columns wide at the bottom centre
 /// (a single pixel could sit on a speck); a tie goes to `above` (the paper's track has the higher

@@ -118,8 +118,74 @@ pub fn centre_points(
     }
 }
 
-/// Fits y = a + b·x by least squares to ground points: β = atan(b), τ = a·cos β. `None` with
-/// fewer than two points or no spread along x.
+/// The near part of the centre line: the leading points (ordered from the bottom row up, as
+/// [`centre_points`] gives them) whose x lies within `depth_m` of the first point's.
+pub fn near_part(ground: &[Point2], depth_m: f64) -> &[Point2] {
+    let Some(first) = ground.first() else {
+        return ground;
+    };
+    let end = ground
+        .iter()
+        .position(|p| p.x > first.x + depth_m)
+        .unwrap_or(ground.len());
+    &ground[..end]
+}
+
+/// The navigation point C of Fig. 7 (robot frame): the point of the track centre line at
+/// distance `lookahead_m` (l_AC) from the robot origin, ahead of it.
+///
+/// Departure from the paper: Eq. (16)-(17) locate C from a straight-track model (C lies
+/// `l_AC − vΔt` along a line of direction β_rows at offset τ_rows). We measure it instead: C is
+/// interpolated on the centre-line points `ground` (nearest first), so that on a bend C lies on
+/// the bend, where the model's straight line would put it off the track. When the nearest visible
+/// point is already farther than `lookahead_m` (the camera does not see that close), C is found
+/// by going back from that point along `line`'s direction (the near-part fit, i.e. the paper's
+/// straight-track model), or is that point itself when the line never comes that near (the
+/// robot is more than l_AC off the track: aiming at the foot of the perpendicular would turn it
+/// across the track and the narrow camera view would lose it); when every visible point is
+/// nearer, the farthest one is used.
+pub fn navigation_point(ground: &[Point2], line: &TrackLine, lookahead_m: f64) -> Option<Point2> {
+    let first = *ground.first()?;
+    let l2 = lookahead_m * lookahead_m;
+    if first.coords.norm_squared() >= l2 {
+        // Back from the nearest point along the fitted direction to distance l: the nearer root
+        // of |p − s d| = l, s ≥ 0 (continuous with the interpolated C as |p| passes l); p itself
+        // when the line never comes that near.
+        let (sin_b, cos_b) = line.track_angle_rad.sin_cos();
+        let d = crate::math::Vector2::new(cos_b, sin_b);
+        let pd = first.coords.dot(&d);
+        let disc = pd * pd - first.coords.norm_squared() + l2;
+        if disc < 0.0 {
+            return Some(first);
+        }
+        return Some(first - d * (pd - disc.sqrt()).max(0.0));
+    }
+    for pair in ground.windows(2) {
+        let (p0, p1) = (pair[0], pair[1]);
+        if p1.coords.norm_squared() < l2 {
+            continue;
+        }
+        // |p0 + t (p1 − p0)| = l with |p0| < l <= |p1|: the root in (0, 1].
+        let d = p1 - p0;
+        let (a, b, c) = (
+            d.norm_squared(),
+            2.0 * p0.coords.dot(&d),
+            p0.coords.norm_squared() - l2,
+        );
+        let t = if a > 0.0 {
+            ((-b + (b * b - 4.0 * a * c).max(0.0).sqrt()) / (2.0 * a)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        return Some(p0 + d * t);
+    }
+    ground.last().copied()
+}
+
+/// Fits a straight line to ground points by total least squares (the principal axis of their
+/// scatter, so a track that runs across the view is fitted as well as one that runs up it):
+/// β = direction of the axis, taken forward (x ≥ 0); τ = signed distance from the robot origin,
+/// + = line on the left. `None` with fewer than two points or no spread.
 pub fn fit_track(ground: &[Point2]) -> Option<TrackLine> {
     let n = ground.len();
     if n < 2 {
@@ -128,19 +194,21 @@ pub fn fit_track(ground: &[Point2]) -> Option<TrackLine> {
     let nf = n as f64;
     let mx = ground.iter().map(|p| p.x).sum::<f64>() / nf;
     let my = ground.iter().map(|p| p.y).sum::<f64>() / nf;
-    let (mut sxx, mut sxy) = (0.0, 0.0);
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for p in ground {
-        sxx += (p.x - mx) * (p.x - mx);
-        sxy += (p.x - mx) * (p.y - my);
+        let (dx, dy) = (p.x - mx, p.y - my);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
     }
-    if sxx <= 1e-12 {
+    if sxx + syy <= 1e-12 {
         return None;
     }
-    let b = sxy / sxx;
-    let a = my - b * mx;
-    let beta = b.atan();
+    // Major axis of the 2x2 scatter matrix: angle ½·atan2(2 sxy, sxx − syy), in (−π/2, π/2].
+    let beta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let (sin_b, cos_b) = beta.sin_cos();
     Some(TrackLine {
-        lateral_offset_m: a * beta.cos(),
+        lateral_offset_m: my * cos_b - mx * sin_b,
         track_angle_rad: beta,
         points: n,
     })
@@ -221,5 +289,71 @@ mod tests {
             &mut g,
         );
         assert!(g.is_empty());
+    }
+
+    #[test]
+    fn total_least_squares_fits_a_track_running_across_the_view() {
+        // A line at 80° through (1, 0): y-on-x regression would be ill-conditioned here.
+        let b = 80f64.to_radians();
+        let pts: Vec<Point2> = (0..8)
+            .map(|i| {
+                let s = -0.2 + 0.05 * f64::from(i);
+                Point2::new(1.0 + s * b.cos(), s * b.sin())
+            })
+            .collect();
+        let line = fit_track(&pts).unwrap();
+        assert!((line.track_angle_rad - b).abs() < 1e-9, "{line:?}");
+        // Distance from the origin to the line, line on the right (below the origin's left).
+        assert!((line.lateral_offset_m + b.sin()).abs() < 1e-9, "{line:?}");
+    }
+
+    #[test]
+    fn near_part_keeps_the_leading_points_within_the_depth() {
+        let pts: Vec<Point2> = (0..10)
+            .map(|i| Point2::new(0.7 + 0.1 * f64::from(i), 0.0))
+            .collect();
+        assert_eq!(near_part(&pts, 0.35).len(), 4);
+        assert_eq!(near_part(&pts, 5.0).len(), 10);
+        assert!(near_part(&[], 0.5).is_empty());
+    }
+
+    #[test]
+    fn navigation_point_lies_on_the_centre_line_at_the_look_ahead() {
+        // A bend: the centre line is the circle of radius 1 round (0, 1) (left turn), seen from
+        // 0.6 m on; C at l = 0.9 must lie on the circle at distance 0.9, not on a fitted line.
+        let pts: Vec<Point2> = (0..20)
+            .map(|i| {
+                let a = 0.6 + 0.05 * f64::from(i); // arc length from the robot
+                Point2::new(a.sin(), 1.0 - a.cos())
+            })
+            .collect();
+        let line = fit_track(near_part(&pts, 0.5)).unwrap();
+        let c = navigation_point(&pts, &line, 0.9).unwrap();
+        assert!((c.coords.norm() - 0.9).abs() < 1e-9, "{c:?}");
+        let on_circle = (c.x * c.x + (c.y - 1.0) * (c.y - 1.0)).sqrt();
+        assert!(
+            (on_circle - 1.0).abs() < 2e-3,
+            "{c:?} is {on_circle} from the centre"
+        );
+        // Nearer than the first visible point: back along the fitted direction, at distance l.
+        let straight: Vec<Point2> = (0..10)
+            .map(|i| Point2::new(0.7 + 0.1 * f64::from(i), 0.1))
+            .collect();
+        let line = fit_track(&straight).unwrap();
+        let c = navigation_point(&straight, &line, 0.5).unwrap();
+        assert!(
+            (c.coords.norm() - 0.5).abs() < 1e-9 && (c.y - 0.1).abs() < 1e-9,
+            "{c:?}"
+        );
+        // A line that never comes that near: its nearest visible point.
+        let far: Vec<Point2> = straight.iter().map(|p| Point2::new(p.x, 0.8)).collect();
+        let line = fit_track(&far).unwrap();
+        assert_eq!(navigation_point(&far, &line, 0.5), Some(far[0]));
+        // All visible points nearer than l: the farthest.
+        assert_eq!(
+            navigation_point(&straight, &line, 5.0),
+            straight.last().copied()
+        );
+        assert_eq!(navigation_point(&[], &line, 0.5), None);
     }
 }
