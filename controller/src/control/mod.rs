@@ -24,8 +24,10 @@ pub struct ControlConfig {
     /// Distance between the drive wheels' contact points (m). Default 0.40 (inside the 0.45 m
     /// body width; the paper gives none).
     pub track_m: f64,
-    /// Look-ahead l_AC of the heading law, Eq. (16)-(18) (m). Default 0.50 (the paper gives none;
-    /// about 1.7 robot lengths, a common pure-pursuit choice at 0.2-0.5 m/s).
+    /// Look-ahead l_AC of the heading law, Eq. (16)-(18) (m): the distance of the navigation
+    /// point C. Default 0.50 (the paper gives none; about 1.7 robot lengths; on `track` 0.5 m
+    /// gives ±4 cm, 0.8 m ±5 cm, 1.2 m ±14 cm). When the camera does not see that close, C is
+    /// extrapolated along the near track (`vision::track_geometry::navigation_point`).
     pub lookahead_m: f64,
     /// Cruise speed (m/s), the planner's speed before it slows for obstacles. Default 0.21: the
     /// paper's average wheel speed of 20 r/min on 0.10 m wheels.

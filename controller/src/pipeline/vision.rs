@@ -11,7 +11,7 @@ use crate::vision::camera::{CameraModel, UndistortMap};
 use crate::vision::erosion::{ErosionScratch, erode_diamond};
 use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
-use crate::vision::hue::hue_row;
+use crate::vision::hue::{chromatic_fraction, hue_row};
 use crate::vision::mean_filter::{MeanScratch, mean_filter_streaming};
 use crate::vision::otsu::{
     binarize, bottom_centre_is_above, class_means, histogram, otsu_threshold,
@@ -53,6 +53,13 @@ pub enum TrackStatus {
     Found,
     /// The filtered hue has a single value: there is nothing to split.
     UniformImage,
+    /// Fewer than `vision.min_chromatic_fraction` of the pixels have colour (`vision.min_chroma`):
+    /// the frame is washed out (blinded, covered, dark) and its hue is noise.
+    WashedOut,
+    /// The two Otsu classes' mean H differ by less than `vision.min_hue_separation`, or (with
+    /// `track_polarity = auto`) the track class's mean moved by more than that from the previous
+    /// frame's: no class has the track's colour, Otsu only split the ground's texture.
+    NoTrackColour,
     /// Fewer eroded track pixels than `vision.min_track_fraction` of the frame.
     TooFewPixels,
     /// No seed of the scan lines lies on the track and no centre line could be fitted.
@@ -333,17 +340,23 @@ impl VisionPipeline {
         let mut hist = [0u32; 256];
         histogram(&self.mean, &mut hist);
         let otsu = otsu_threshold(&hist, self.cfg.otsu_tie);
+        let means = class_means(&hist, otsu.cut);
         let above = match self.cfg.track_polarity {
             TrackPolarity::Above => true,
             TrackPolarity::Below => false,
-            TrackPolarity::Auto => {
-                let (below, above) = class_means(&hist, otsu.cut);
-                match self.track_level {
-                    Some(t) => (above - t).abs() <= (below - t).abs(),
-                    None => bottom_centre_is_above(&self.mean, w, h, otsu.cut),
-                }
-            }
+            TrackPolarity::Auto => match self.track_level {
+                Some(t) => (means.1 - t).abs() <= (means.0 - t).abs(),
+                None => bottom_centre_is_above(&self.mean, w, h, otsu.cut),
+            },
         };
+        // The track's colour must stand out from the rest, and (with `auto`) still be the
+        // colour it had: otherwise Otsu only split the ground's texture.
+        let track_mean = if above { means.1 } else { means.0 };
+        let colour_ok = (means.1 - means.0).abs() >= f64::from(self.cfg.min_hue_separation)
+            && (self.cfg.track_polarity != TrackPolarity::Auto
+                || self.track_level.is_none_or(|t| {
+                    (track_mean - t).abs() <= f64::from(self.cfg.min_hue_separation)
+                }));
         binarize(&self.mean, otsu.cut, above, &mut self.binary);
         if !otsu.valid {
             // No split exists: nothing is track.
@@ -392,8 +405,14 @@ impl VisionPipeline {
 
         let enough =
             track_pixels as f64 >= self.cfg.min_track_fraction * (w * h) as f64 && track_pixels > 0;
+        let washed_out =
+            chromatic_fraction(&src, self.cfg.min_chroma, 4) < self.cfg.min_chromatic_fraction;
         let status = if !otsu.valid {
             TrackStatus::UniformImage
+        } else if washed_out {
+            TrackStatus::WashedOut
+        } else if !colour_ok {
+            TrackStatus::NoTrackColour
         } else if !enough {
             TrackStatus::TooFewPixels
         } else if seeds_on_track == 0 && line.is_none() {
@@ -402,9 +421,8 @@ impl VisionPipeline {
             TrackStatus::Found
         };
         let found = status == TrackStatus::Found;
-        if found && otsu.valid {
-            let (below, above_mean) = class_means(&hist, otsu.cut);
-            self.track_level = Some(if above { above_mean } else { below });
+        if found {
+            self.track_level = Some(track_mean);
         }
         out.stamp_us = frame.stamp_us;
         out.width = frame.width;
@@ -763,5 +781,55 @@ mod tests {
                 Err(e) => prop_assert!(false, "unexpected {e}"),
             }
         }
+    }
+
+    #[test]
+    fn washed_out_and_colourless_frames_have_no_track() {
+        let (w, h) = (160, 120);
+        // Blinded: near-white with a little noise (chroma < 24 everywhere).
+        let white: Vec<u8> = (0..w * h * 3)
+            .map(|i| 250 - ((i as u32).wrapping_mul(2_654_435_761) >> 29) as u8)
+            .collect();
+        let o = run(&Config::default(), w, h, &white);
+        assert!(!o.track_found);
+        assert_eq!(o.status, TrackStatus::WashedOut);
+        // Coloured, but the two halves' hues are only a few degrees apart: ground texture.
+        let close: Vec<u8> = (0..w * h)
+            .flat_map(|i| {
+                if i % w < w / 2 {
+                    [150, 110, 80]
+                } else {
+                    [150, 105, 80]
+                }
+            })
+            .collect();
+        let o = run(&Config::default(), w, h, &close);
+        assert!(!o.track_found);
+        assert_eq!(o.status, TrackStatus::NoTrackColour);
+    }
+
+    #[test]
+    fn auto_polarity_keeps_the_track_colour_when_the_bottom_centre_leaves_the_track() {
+        let (w, h) = (160, 120);
+        let mut p = VisionPipeline::new(&Config::default());
+        let centred = render(w, h, 0.0, 0.0, 1.0);
+        let o = p
+            .process(&packed_frame(w, h, PixelFormat::Rgb8, &centred))
+            .unwrap()
+            .clone();
+        assert!(o.track_found);
+        let level = p.track_level().unwrap();
+        // Track 0.3 m to the left: the bottom centre is road now.
+        let aside = render(w, h, 0.3, 0.0, 1.0);
+        let o = p
+            .process(&packed_frame(w, h, PixelFormat::Rgb8, &aside))
+            .unwrap()
+            .clone();
+        assert!(o.track_found, "{o:?}");
+        assert!(o.lateral_offset_m > 0.2, "{o:?}");
+        assert!((p.track_level().unwrap() - level).abs() < 16.0);
+        // A fresh pipeline (no memory) goes by the bottom centre and takes the road.
+        let o = run(&Config::default(), w, h, &aside);
+        assert!(o.track_found && o.lateral_offset_m < 0.2, "{o:?}");
     }
 }

@@ -108,6 +108,38 @@ pub fn hue_row(frame: &FrameView, y: usize, dst: &mut [u8]) {
     }
 }
 
+/// Share of pixels, sampled every `step` rows and columns, whose chroma `max(R,G,B) − min(R,G,B)`
+/// is at least `min_chroma`: hue means nothing on grey, white or black pixels, so a frame with
+/// almost none (blinded by the sun, lens covered, night) has no track to find whatever Otsu
+/// splits. 1.0 for frames without colour (gray formats: their hue is constant anyway, which
+/// the pipeline reports as a uniform image) and for an empty sample.
+pub fn chromatic_fraction(frame: &FrameView, min_chroma: u8, step: usize) -> f64 {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let bpp = frame.format.bytes_per_pixel();
+    let Some((ro, go, bo)) = rgb_offsets(frame.format) else {
+        return 1.0;
+    };
+    let step = step.max(1);
+    let (mut n, mut chromatic) = (0u64, 0u64);
+    for y in (0..h).step_by(step) {
+        let start = y.saturating_mul(frame.stride_bytes);
+        let Some(row) = frame.data.get(start..start.saturating_add(w * bpp)) else {
+            continue;
+        };
+        for px in row.chunks_exact(bpp).step_by(step) {
+            let (r, g, b) = (px[ro], px[go], px[bo]);
+            let chroma = r.max(g).max(b) - r.min(g).min(b);
+            n += 1;
+            chromatic += u64::from(chroma >= min_chroma);
+        }
+    }
+    if n == 0 {
+        1.0
+    } else {
+        chromatic as f64 / n as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,5 +207,32 @@ mod tests {
         assert_eq!(out, vec![0; 4]);
         assert!(hue_plane(&f(PixelFormat::Rgb8, 8, &rgb[..13]), &mut out).is_err());
         assert!(hue_plane(&f(PixelFormat::Rgba8, 7, rgb), &mut out).is_err());
+    }
+
+    #[test]
+    fn chromatic_fraction_tells_a_washed_out_frame_from_a_coloured_one() {
+        use crate::vision::frame::PixelFormat;
+        let (w, h) = (8usize, 4usize);
+        // Left half blue (chroma 160), right half near-white (chroma 6).
+        let data: Vec<u8> = (0..w * h)
+            .flat_map(|i| {
+                if i % w < w / 2 {
+                    [40, 90, 200]
+                } else {
+                    [250, 255, 249]
+                }
+            })
+            .collect();
+        let f = FrameView {
+            width: w as u32,
+            height: h as u32,
+            stride_bytes: w * 3,
+            format: PixelFormat::Rgb8,
+            stamp_us: 0,
+            data: &data,
+        };
+        assert_eq!(chromatic_fraction(&f, 24, 1), 0.5);
+        assert_eq!(chromatic_fraction(&f, 200, 1), 0.0);
+        assert_eq!(chromatic_fraction(&f, 0, 2), 1.0);
     }
 }

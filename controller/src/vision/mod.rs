@@ -237,6 +237,16 @@ pub struct VisionConfig {
     /// off a straight before the bend starts (and turn it the wrong way first). 0.5 m keeps the
     /// fit on the local tangent; `track` and `orchard` justify it (BENCHMARKS.md, co-simulation).
     pub fit_depth_m: f64,
+    /// Chroma (max − min of R, G, B, 0-255) from which a pixel's hue counts as colour.
+    pub min_chroma: u8,
+    /// Smallest share of pixels with at least `min_chroma` for a frame to be looked at: below it
+    /// the frame is washed out (blinding light, covered lens, dark) and has no track, whatever
+    /// Otsu makes of the noise in its hue. The paper's frames are all well lit; this is ours.
+    pub min_chromatic_fraction: f64,
+    /// Smallest difference (H codes, 0-255) between the mean filtered H of the two Otsu classes
+    /// for a track, and the largest drift of the track class's mean between frames with
+    /// `track_polarity = auto`. Default 16 (≈ 23°). The paper's track always stands out; ours.
+    pub min_hue_separation: u8,
 }
 
 impl Default for VisionConfig {
@@ -258,6 +268,9 @@ impl Default for VisionConfig {
             custom_v: sym.v,
             custom_theta_deg: sym.theta_deg,
             fit_depth_m: 0.5,
+            min_chroma: 24,
+            min_chromatic_fraction: 0.05,
+            min_hue_separation: 16,
             speed_gain_mps: 0.5,
             min_track_fraction: 0.005,
         }
@@ -337,6 +350,12 @@ impl Validate for VisionConfig {
         require_positive(&f("track_width_m"), self.track_width_m)?;
         require_positive(&f("speed_gain_mps"), self.speed_gain_mps)?;
         require_positive(&f("fit_depth_m"), self.fit_depth_m)?;
+        crate::config::require_in_range(
+            &f("min_chromatic_fraction"),
+            self.min_chromatic_fraction,
+            0.0,
+            1.0,
+        )?;
         crate::config::require_in_range(
             &f("min_track_fraction"),
             self.min_track_fraction,
