@@ -11,11 +11,15 @@ use crate::vision::camera::{CameraModel, UndistortMap};
 use crate::vision::erosion::{ErosionScratch, erode_diamond};
 use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
-use crate::vision::hue::hue_row;
+use crate::vision::hue::{chromatic_fraction, hue_row};
 use crate::vision::mean_filter::{MeanScratch, mean_filter_streaming};
-use crate::vision::otsu::{binarize, bottom_centre_is_above, histogram, otsu_threshold};
+use crate::vision::otsu::{
+    binarize, bottom_centre_is_above, class_means, histogram, otsu_threshold,
+};
 use crate::vision::scan_lines::{ScanLine, scan_lines};
-use crate::vision::track_geometry::{TrackRun, centre_points, fit_track, track_runs};
+use crate::vision::track_geometry::{
+    TrackRun, centre_points, fit_track, navigation_point, near_part, track_runs,
+};
 use crate::vision::{Breakpoints, TrackPolarity, VisionConfig};
 use serde::Serialize;
 
@@ -49,6 +53,13 @@ pub enum TrackStatus {
     Found,
     /// The filtered hue has a single value: there is nothing to split.
     UniformImage,
+    /// Fewer than `vision.min_chromatic_fraction` of the pixels have colour (`vision.min_chroma`):
+    /// the frame is washed out (blinded, covered, dark) and its hue is noise.
+    WashedOut,
+    /// The two Otsu classes' mean H differ by less than `vision.min_hue_separation`, or (with
+    /// `track_polarity = auto`) the track class's mean moved by more than that from the previous
+    /// frame's: no class has the track's colour, Otsu only split the ground's texture.
+    NoTrackColour,
     /// Fewer eroded track pixels than `vision.min_track_fraction` of the frame.
     TooFewPixels,
     /// No seed of the scan lines lies on the track and no centre line could be fitted.
@@ -96,6 +107,9 @@ pub struct VisionOutcome {
     pub track_angle_rad: f64,
     /// Centre-line points used by the fit.
     pub geometry_points: u32,
+    /// The navigation point C (robot frame, m) at `control.lookahead_m` on the centre line, when
+    /// the geometry is valid (`track_geometry::navigation_point`).
+    pub nav_point_m: Option<[f64; 2]>,
     /// Mean-filter window used (px).
     pub mean_window_px: u32,
     /// Diamond radius used (px).
@@ -128,6 +142,7 @@ impl VisionOutcome {
             lateral_offset_m: 0.0,
             track_angle_rad: 0.0,
             geometry_points: 0,
+            nav_point_m: None,
             mean_window_px: 0,
             diamond_radius_px: 0,
             pc_left_breakpoints: Breakpoints::default(),
@@ -153,6 +168,8 @@ struct SizeParams {
 #[derive(Debug, Clone)]
 pub struct VisionPipeline {
     cfg: VisionConfig,
+    lookahead_m: f64,
+    track_level: Option<f64>,
     rules: RuleTable,
     base_camera: Result<CameraModel, String>,
     size: Option<SizeParams>,
@@ -177,6 +194,8 @@ impl VisionPipeline {
             rules: cfg.rules(),
             base_camera: cfg.camera.model().map_err(|e| e.to_string()),
             cfg,
+            lookahead_m: config.control.lookahead_m,
+            track_level: None,
             size: None,
             undistorted: Vec::new(),
             hue: Vec::new(),
@@ -189,6 +208,17 @@ impl VisionPipeline {
             ground: Vec::new(),
             outcome: VisionOutcome::empty(),
         }
+    }
+
+    /// Mean filtered H (0-255) of the track class in the newest frame with a track: the memory
+    /// of `track_polarity = auto`. Part of the controller's state (snapshots carry it).
+    pub fn track_level(&self) -> Option<f64> {
+        self.track_level
+    }
+
+    /// Sets the memory of [`VisionPipeline::track_level`] (restoring a snapshot; `None` forgets).
+    pub fn set_track_level(&mut self, level: Option<f64>) {
+        self.track_level = level;
     }
 
     /// The configuration in use.
@@ -310,11 +340,23 @@ impl VisionPipeline {
         let mut hist = [0u32; 256];
         histogram(&self.mean, &mut hist);
         let otsu = otsu_threshold(&hist, self.cfg.otsu_tie);
+        let means = class_means(&hist, otsu.cut);
         let above = match self.cfg.track_polarity {
             TrackPolarity::Above => true,
             TrackPolarity::Below => false,
-            TrackPolarity::Auto => bottom_centre_is_above(&self.mean, w, h, otsu.cut),
+            TrackPolarity::Auto => match self.track_level {
+                Some(t) => (means.1 - t).abs() <= (means.0 - t).abs(),
+                None => bottom_centre_is_above(&self.mean, w, h, otsu.cut),
+            },
         };
+        // The track's colour must stand out from the rest, and (with `auto`) still be the
+        // colour it had: otherwise Otsu only split the ground's texture.
+        let track_mean = if above { means.1 } else { means.0 };
+        let colour_ok = (means.1 - means.0).abs() >= f64::from(self.cfg.min_hue_separation)
+            && (self.cfg.track_polarity != TrackPolarity::Auto
+                || self.track_level.is_none_or(|t| {
+                    (track_mean - t).abs() <= f64::from(self.cfg.min_hue_separation)
+                }));
         binarize(&self.mean, otsu.cut, above, &mut self.binary);
         if !otsu.valid {
             // No split exists: nothing is track.
@@ -359,12 +401,18 @@ impl VisionPipeline {
             camera,
             &mut self.ground,
         );
-        let line = fit_track(&self.ground);
+        let line = fit_track(near_part(&self.ground, self.cfg.fit_depth_m));
 
         let enough =
             track_pixels as f64 >= self.cfg.min_track_fraction * (w * h) as f64 && track_pixels > 0;
+        let washed_out =
+            chromatic_fraction(&src, self.cfg.min_chroma, 4) < self.cfg.min_chromatic_fraction;
         let status = if !otsu.valid {
             TrackStatus::UniformImage
+        } else if washed_out {
+            TrackStatus::WashedOut
+        } else if !colour_ok {
+            TrackStatus::NoTrackColour
         } else if !enough {
             TrackStatus::TooFewPixels
         } else if seeds_on_track == 0 && line.is_none() {
@@ -373,6 +421,9 @@ impl VisionPipeline {
             TrackStatus::Found
         };
         let found = status == TrackStatus::Found;
+        if found {
+            self.track_level = Some(track_mean);
+        }
         out.stamp_us = frame.stamp_us;
         out.width = frame.width;
         out.height = frame.height;
@@ -392,6 +443,9 @@ impl VisionPipeline {
         out.lateral_offset_m = line.map_or(0.0, |l| l.lateral_offset_m);
         out.track_angle_rad = line.map_or(0.0, |l| l.track_angle_rad);
         out.geometry_points = line.map_or(0, |l| l.points as u32);
+        out.nav_point_m = line
+            .and_then(|l| navigation_point(&self.ground, &l, self.lookahead_m))
+            .map(|c| [c.x, c.y]);
         out.mean_window_px = sp.window;
         out.diamond_radius_px = sp.radius;
         out.pc_left_breakpoints = sp.left;
@@ -727,5 +781,55 @@ mod tests {
                 Err(e) => prop_assert!(false, "unexpected {e}"),
             }
         }
+    }
+
+    #[test]
+    fn washed_out_and_colourless_frames_have_no_track() {
+        let (w, h) = (160, 120);
+        // Blinded: near-white with a little noise (chroma < 24 everywhere).
+        let white: Vec<u8> = (0..w * h * 3)
+            .map(|i| 250 - ((i as u32).wrapping_mul(2_654_435_761) >> 29) as u8)
+            .collect();
+        let o = run(&Config::default(), w, h, &white);
+        assert!(!o.track_found);
+        assert_eq!(o.status, TrackStatus::WashedOut);
+        // Coloured, but the two halves' hues are only a few degrees apart: ground texture.
+        let close: Vec<u8> = (0..w * h)
+            .flat_map(|i| {
+                if i % w < w / 2 {
+                    [150, 110, 80]
+                } else {
+                    [150, 105, 80]
+                }
+            })
+            .collect();
+        let o = run(&Config::default(), w, h, &close);
+        assert!(!o.track_found);
+        assert_eq!(o.status, TrackStatus::NoTrackColour);
+    }
+
+    #[test]
+    fn auto_polarity_keeps_the_track_colour_when_the_bottom_centre_leaves_the_track() {
+        let (w, h) = (160, 120);
+        let mut p = VisionPipeline::new(&Config::default());
+        let centred = render(w, h, 0.0, 0.0, 1.0);
+        let o = p
+            .process(&packed_frame(w, h, PixelFormat::Rgb8, &centred))
+            .unwrap()
+            .clone();
+        assert!(o.track_found);
+        let level = p.track_level().unwrap();
+        // Track 0.3 m to the left: the bottom centre is road now.
+        let aside = render(w, h, 0.3, 0.0, 1.0);
+        let o = p
+            .process(&packed_frame(w, h, PixelFormat::Rgb8, &aside))
+            .unwrap()
+            .clone();
+        assert!(o.track_found, "{o:?}");
+        assert!(o.lateral_offset_m > 0.2, "{o:?}");
+        assert!((p.track_level().unwrap() - level).abs() < 16.0);
+        // A fresh pipeline (no memory) goes by the bottom centre and takes the road.
+        let o = run(&Config::default(), w, h, &aside);
+        assert!(o.track_found && o.lateral_offset_m < 0.2, "{o:?}");
     }
 }
