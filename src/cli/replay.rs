@@ -13,13 +13,18 @@ use agrinav_controller::step::Controller;
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
-/// `--record FILE.mcap` of the node subcommands: a shared recorder with the config written.
-pub fn start_recording(path: Option<&Path>, cfg: &Config) -> Result<Option<SharedRecorder>> {
+/// A run recording at `path` (if any) that starts with the configuration `cfg`.
+fn create_recording(path: Option<&Path>, cfg: &Config) -> Result<Option<RunRecorder>> {
     let Some(path) = path else { return Ok(None) };
     let mut r = RunRecorder::create(path, RecorderOptions::default())
         .with_context(|| format!("recording to {}", path.display()))?;
     r.config(cfg)?;
-    Ok(Some(SharedRecorder::new(r)))
+    Ok(Some(r))
+}
+
+/// `--record FILE.mcap` of the node subcommands: a shared recorder with the config written.
+pub fn start_recording(path: Option<&Path>, cfg: &Config) -> Result<Option<SharedRecorder>> {
+    Ok(create_recording(path, cfg)?.map(SharedRecorder::new))
 }
 
 /// Closes what [`start_recording`] opened and says how many steps it holds.
@@ -97,14 +102,7 @@ pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
             .with_overrides(&a.cfg.set)?,
         _ => a.cfg.load()?,
     };
-    let mut writer = match &a.out {
-        Some(p) => {
-            let mut w = RunRecorder::create(p, RecorderOptions::default())?;
-            w.config(&cfg)?;
-            Some(w)
-        }
-        None => None,
-    };
+    let mut writer = create_recording(a.out.as_deref(), &cfg)?;
     let mut controller = Controller::new(cfg)?;
     let mut write_err = None;
     let t0 = std::time::Instant::now();
@@ -170,14 +168,7 @@ pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
 /// `agrinav replay` of a ROS 1 bag or an LCM event log: one step per scan at its record time.
 fn run_external(a: &ReplayArgs, bytes: &[u8]) -> Result<std::process::ExitCode> {
     let cfg = a.cfg.load()?;
-    let mut writer = match &a.out {
-        Some(p) => {
-            let mut w = RunRecorder::create(p, RecorderOptions::default())?;
-            w.config(&cfg)?;
-            Some(w)
-        }
-        None => None,
-    };
+    let mut writer = create_recording(a.out.as_deref(), &cfg)?;
     let mut write_err = None;
     let mut each = |inputs: &agrinav_controller::step::Inputs<'_>,
                     out: &agrinav_controller::step::Outputs| {

@@ -28,4 +28,22 @@ pub fn workspace_root() -> PathBuf {
         .to_path_buf()
 }
 
+/// Runs the `agrinav` binary with `args` to its end (callers pass commands that end by
+/// themselves) and returns its output.
+pub fn run_agrinav(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(agrinav_bin())
+        .args(args)
+        .output()
+        .expect("run agrinav")
+}
+
+/// stdout then stderr of an output, as text (for assertion messages and matching).
+pub fn output_text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 pub mod rplidar_emulator;

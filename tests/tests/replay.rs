@@ -8,25 +8,16 @@ use agrinav_controller::Config;
 use agrinav_controller::lidar::Scan;
 use agrinav_controller::step::recording::RecordedStep;
 use agrinav_controller::step::{Controller, Outputs};
-use agrinav_tests::agrinav_bin;
 use agrinav_tests::rplidar_emulator::{Emulator, EmulatorConfig};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn agrinav(args: &[&str]) -> Output {
-    // Every command here ends by itself: scans are bounded by --count and the emulator's unit
-    // bound, replay by the file.
-    Command::new(agrinav_bin())
-        .args(args)
-        .output()
-        .expect("run agrinav")
+    // Every command here ends by itself.
+    agrinav_tests::run_agrinav(args)
 }
 
 fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    agrinav_tests::output_text(o)
 }
 
 #[test]

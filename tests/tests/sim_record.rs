@@ -4,24 +4,16 @@
 //! configuration is reported as differing outputs.
 
 use agrinav_bridge::record::run::read_run;
-use agrinav_tests::agrinav_bin;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn agrinav(args: &[&str]) -> Output {
-    // Bounded: the sim run by its duration, replay by the file.
-    Command::new(agrinav_bin())
-        .args(args)
-        .output()
-        .expect("run agrinav")
+    // Every command here ends by itself.
+    agrinav_tests::run_agrinav(args)
 }
 
 fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    agrinav_tests::output_text(o)
 }
 
 fn record_sim(dir: &Path, scenario: &str, record: &Path) {
