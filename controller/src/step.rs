@@ -377,6 +377,16 @@ pub struct Controller {
     arbiter: Arbiter,
     safety: Safety,
     state: StepState,
+    /// A frame whose vision work [`Controller::prepare_frame`] did ahead of the next step.
+    prepared: Option<PreparedFrame>,
+}
+
+/// What [`Controller::prepare_frame`] leaves for the next step: the frame's stamp and whether
+/// the vision pipeline accepted it (its result waits in the pipeline).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PreparedFrame {
+    stamp_us: i64,
+    ok: bool,
 }
 
 impl Controller {
@@ -390,6 +400,7 @@ impl Controller {
             arbiter: Arbiter::new(&cfg.arbiter),
             safety: Safety::new(&cfg),
             state: StepState::default(),
+            prepared: None,
             cfg,
         })
     }
@@ -407,6 +418,22 @@ impl Controller {
         self.arbiter.reset();
         self.safety.reset();
         self.state = StepState::default();
+        self.prepared = None;
+    }
+
+    /// Runs the vision pipeline on a frame now, between steps, and hands its result to the next
+    /// step as if the frame had come in that step's [`Inputs::frame`] (same checks, same faults,
+    /// same outputs). A message loop calls this when a frame arrives, so that the step a scan
+    /// triggers only does the LiDAR work: scan-in to command-out latency then excludes the
+    /// camera's. A later frame replaces an earlier unstepped one, as a newer frame in `Inputs`
+    /// would; a step with its own `Inputs::frame` discards it. Not part of snapshots: take
+    /// them after a step.
+    pub fn prepare_frame(&mut self, frame: &FrameView<'_>) {
+        let ok = self.vision.process(frame).is_ok();
+        self.prepared = Some(PreparedFrame {
+            stamp_us: frame.stamp_us,
+            ok,
+        });
     }
 
     /// A copy of the whole state (serde-serialisable), for FMI get-state and replays. The
@@ -444,6 +471,14 @@ impl Controller {
     /// Runs one step, writing into `out` (all fields overwritten; vectors reuse their capacity).
     pub fn step_into(&mut self, inputs: &Inputs<'_>, out: &mut Outputs) {
         let mut faults = InputFaults::empty();
+        // The frame of this step, or the one prepared since the last step: (stamp, accepted).
+        // The pipeline runs on every frame first (also one this step then refuses), so that
+        // `prepare_frame` and `Inputs::frame` give identical results.
+        let prepared = self.prepared.take();
+        let frame = match &inputs.frame {
+            Some(f) => Some((f.stamp_us, self.vision.process(f).is_ok())),
+            None => prepared.map(|p| (p.stamp_us, p.ok)),
+        };
         out.time_us = inputs.time_us;
         if self
             .state
@@ -493,14 +528,12 @@ impl Controller {
                 malformed = true;
             }
         }
-        if let Some(frame) = &inputs.frame {
-            if stamp_in_future(
-                inputs.time_us,
-                frame.stamp_us,
-                self.cfg.safety.camera_timeout_s,
-            ) {
+        if let Some((stamp_us, ok)) = frame {
+            if stamp_in_future(inputs.time_us, stamp_us, self.cfg.safety.camera_timeout_s) {
                 faults.insert(InputFaults::STAMP_IN_FUTURE);
-            } else if !self.process_frame(frame) {
+            } else if ok {
+                self.apply_vision(stamp_us);
+            } else {
                 faults.insert(InputFaults::CAMERA_INVALID);
                 malformed = true;
             }
@@ -643,13 +676,11 @@ impl Controller {
         true
     }
 
-    /// Runs the vision pipeline on a new frame and keeps its result; false if it was refused.
-    fn process_frame(&mut self, frame: &FrameView<'_>) -> bool {
-        let Ok(o) = self.vision.process(frame) else {
-            return false;
-        };
+    /// Keeps the vision pipeline's result of the frame stamped `stamp_us` (just processed).
+    fn apply_vision(&mut self, stamp_us: i64) {
+        let o = self.vision.outcome();
         let st = &mut self.state;
-        st.frame_stamp_us = Some(frame.stamp_us);
+        st.frame_stamp_us = Some(stamp_us);
         st.vision = VisionDiagnostics {
             valid: true,
             track_found: o.track_found,
@@ -683,7 +714,6 @@ impl Controller {
             st.track_angle_odom_rad = None;
             st.nav_point_odom_m = None;
         }
-        true
     }
 
     /// The command (v, ω) before the safety layer for the arbiter's mode.

@@ -72,3 +72,24 @@ fn outputs_do_not_depend_on_the_outputs_buffer_history() {
         assert_eq!(reused, fresh);
     }
 }
+
+#[test]
+fn frames_prepared_between_steps_give_the_same_bytes_as_frames_in_the_inputs() {
+    // A message loop hands frames over on arrival (`prepare_frame`) and steps on scans only:
+    // the outputs must not differ from giving each frame in its step's inputs.
+    let steps = common::sequence(STEPS, 360, 160, 120);
+    let first = common::rust_lines(Config::default(), &steps, 1);
+    assert!(steps.iter().filter(|s| s.inputs().frame.is_some()).count() > 10);
+    let mut ctrl = Controller::new(Config::default()).unwrap();
+    let mut out = Outputs::default();
+    let mut text = String::new();
+    for st in &steps {
+        let mut inputs = st.inputs();
+        if let Some(frame) = inputs.frame.take() {
+            ctrl.prepare_frame(&frame);
+        }
+        ctrl.step_into(&inputs, &mut out);
+        out.write_canonical_line(&mut text);
+    }
+    assert!(text == first, "prepared frames change the outputs");
+}

@@ -332,7 +332,11 @@ impl Node {
             }
             let now = Instant::now();
             if self.step_due(now) {
-                self.step(now)?;
+                // A scan waits: step on it first, the frame's vision work comes after.
+                self.step_inner(now, false)?;
+                continue;
+            }
+            if self.prepare_new_frame() {
                 continue;
             }
             // Wake when a message waits, at the latest when the period is up (then re-check),
@@ -346,8 +350,39 @@ impl Node {
         Ok(self.stats())
     }
 
-    /// Runs one step at `now` on the newest data and publishes its outputs.
+    /// Hands a newly arrived camera frame to the controller's vision now
+    /// ([`Controller::prepare_frame`]), so that the next step, which a scan triggers, does only
+    /// the LiDAR work. True if there was one. A frame that cannot be converted is counted as
+    /// malformed.
+    pub fn prepare_new_frame(&mut self) -> bool {
+        let mut inbox = self.inbox.borrow_mut();
+        if !std::mem::take(&mut inbox.image.new) {
+            return false;
+        }
+        let Some(img) = inbox.image.msg.as_ref() else {
+            return false;
+        };
+        let at = inbox.image.at.map_or(0, |t| self.micros(t));
+        match frame_from_lcm(img, at, &mut self.frame_buf) {
+            Ok(frame) => self.controller.prepare_frame(&frame),
+            Err(_) => {
+                inbox.image.reject();
+                inbox.malformed_since_step = true;
+            }
+        }
+        true
+    }
+
+    /// Runs one step at `now` on the newest data (a new frame included) and publishes its
+    /// outputs.
     pub fn step(&mut self, now: Instant) -> Result<(), NodeError> {
+        self.step_inner(now, true)
+    }
+
+    fn step_inner(&mut self, now: Instant, with_frame: bool) -> Result<(), NodeError> {
+        if with_frame {
+            self.prepare_new_frame();
+        }
         self.last_step = Some(now);
         let time_us = self.micros(now);
         let mut inbox = self.inbox.borrow_mut();
@@ -367,28 +402,16 @@ impl Node {
         if scan_ok {
             self.last_good_scan = inbox.scan.at;
         }
-        let image_new = std::mem::take(&mut inbox.image.new);
-        let image_at = inbox.image.at.map_or(time_us, |t| self.micros(t));
-        let mut frame_bad = false;
-        let frame = match (image_new, inbox.image.msg.as_ref()) {
-            (true, Some(img)) => frame_from_lcm(img, image_at, &mut self.frame_buf)
-                .map_err(|_| frame_bad = true)
-                .ok(),
-            _ => None,
-        };
         let inputs = Inputs {
             time_us,
             scan: scan_ok.then(|| ScanInput {
                 scan: self.scan.view(),
                 sensor_pose: self.opts.lidar_pose,
             }),
-            frame,
+            frame: None,
             odometry: None,
         };
         self.controller.step_into(&inputs, &mut self.out);
-        if frame_bad {
-            inbox.image.reject();
-        }
         // Stale: no usable scan within the limit (a stream of unusable scans is stale too).
         let scan_stale = self.last_good_scan.is_none_or(|t| {
             now.saturating_duration_since(t).as_secs_f64() > self.opts.stale_after_s
