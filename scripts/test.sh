@@ -44,12 +44,4 @@ cargo test --workspace --quiet 2>&1 | tee target/cargo-test.log
 log "python real-peer tests"
 export AGRINAV_BIN="$root/target/debug/agrinav"
 export AGRINAV_ROOT="$root"
-# Excluded, not skipped silently: the rosbag round-trip test of the ROS node fails on a fresh
-# clone (the rospy peer rejects the node's /scan connection: "Inbound TCP/IP connection failed:
-# 'utf-8' codec can't decode byte 0xb5"), root cause open, tracked in the closing note of
-# 2026-12-13 (issue 8 stays open); the failures coincided with a nearly full disk, and it passed
-# again once space was freed, so re-enable it first next session. Run it by hand with:
-#   .venv/bin/python -m pytest -q "$rosbag_test"
-rosbag_test=tests/python/test_ros_node.py::test_rosbag_of_a_run_plays_back_into_agrinav_with_the_same_outputs
-echo "NOTE: excluded known-failing test $rosbag_test (see scripts/test.sh)"
-.venv/bin/python -m pytest -q tests/python --deselect "$rosbag_test"
+.venv/bin/python -m pytest -q tests/python

@@ -38,6 +38,8 @@ enum Command {
     Sim(cli::sim::SimArgs),
     /// Run the controller as an LCM node (bot_core scans/images in, agrinav command/status out).
     Lcm(cli::lcm::LcmArgs),
+    /// Translate between ROS 1 and LCM both ways (scans, images; LCM drive command -> Twist).
+    Bridge(Box<cli::bridge::BridgeArgs>),
 }
 
 fn main() -> std::process::ExitCode {
@@ -63,5 +65,6 @@ fn run(args: Args) -> Result<std::process::ExitCode> {
         Command::Replay(a) => cli::replay::run(a),
         Command::Sim(a) => cli::sim::run(a),
         Command::Lcm(a) => cli::lcm::run(a),
+        Command::Bridge(a) => cli::bridge::run(*a),
     }
 }

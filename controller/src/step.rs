@@ -391,6 +391,13 @@ impl Controller {
         &self.cfg
     }
 
+    /// The eroded track mask (Eq. 25; 1 = track, 0 = ground, row-major `width·height`) of the
+    /// newest camera frame the vision pipeline accepted, as `(width, height, pixels)`; `None`
+    /// before the first one. Read-only, for viewers (the ROS node's mono8 mask topic).
+    pub fn track_mask(&self) -> Option<(u32, u32, &[u8])> {
+        self.vision.eroded_mask_view()
+    }
+
     /// Forgets all history, as if just created (buffers keep their capacity).
     pub fn reset(&mut self) {
         self.set_lidar_pose(None);

@@ -1,5 +1,6 @@
 //! One module per subcommand; each parses its own arguments and calls the libraries.
 
+pub mod bridge;
 pub mod calibrate;
 pub mod common;
 pub mod config;

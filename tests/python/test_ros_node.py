@@ -133,11 +133,6 @@ def test_cmd_vel_equals_controller_outputs_for_the_same_inputs(ros, tmp_path, ca
     assert live == [s["outputs"] for s in offline]
 
 
-# Known flake (seen 2026-12-13, root cause open): run after the cmd_vel tests in one pytest
-# process, the rospy peer sometimes rejects the node's /scan connection ("Inbound TCP/IP
-# connection failed: 'utf-8' codec can't decode byte 0xb5") and times out waiting for its two
-# subscribers; alone it passes. Each rerun starts a fresh master, node and peer.
-@pytest.mark.flaky(reruns=2)
 def test_rosbag_of_a_run_plays_back_into_agrinav_with_the_same_outputs(ros, tmp_path):
     bag = tmp_path / "run.bag"
     node = start_agrinav(ros)

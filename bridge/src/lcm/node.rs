@@ -500,7 +500,7 @@ fn zero(cmd: &mut drive_command_t) {
 }
 
 /// A regex matching exactly `channel` (liblcm subscribes by POSIX regex).
-fn exact(channel: &str) -> String {
+pub(crate) fn exact(channel: &str) -> String {
     let mut s = String::with_capacity(channel.len() + 2);
     for c in channel.chars() {
         if "\\^$.|?*+()[]{}".contains(c) {

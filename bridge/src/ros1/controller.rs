@@ -1,9 +1,11 @@
 //! [`Brain`] over agrinav's controller: node inputs -> `step::Inputs`, `Outputs` -> node outputs.
 
 use super::convert::ObstacleMarker;
-use super::node::{Brain, StepIn, StepOut};
+use super::node::{Brain, MaskView, StepIn, StepOut};
 use agrinav_controller::Config;
-use agrinav_controller::step::{Controller, Inputs, Odometry, Outputs, ScanInput, SensorPose};
+use agrinav_controller::step::{
+    Controller, InputFaults, Inputs, Odometry, Outputs, ScanInput, SensorPose,
+};
 
 /// The controller as the ROS node steps it.
 #[derive(Debug)]
@@ -51,9 +53,30 @@ impl ControllerBrain {
             linear_mps: self.out.v_mps,
             angular_radps: self.out.omega_radps,
             obstacles: &self.obstacles,
-            mask: None,
+            mask: self.fresh_mask(inputs),
             status: serde_json::to_value(&self.out).unwrap_or(serde_json::Value::Null),
         }
+    }
+}
+
+impl ControllerBrain {
+    /// The controller's eroded track mask, when this step's frame went through the vision
+    /// pipeline (not refused as malformed, from the future, or skipped on backwards time).
+    fn fresh_mask(&self, inputs: &Inputs<'_>) -> Option<MaskView<'_>> {
+        let skipped = InputFaults(
+            InputFaults::CAMERA_INVALID.0
+                | InputFaults::STAMP_IN_FUTURE.0
+                | InputFaults::TIME_BACKWARDS.0,
+        );
+        if inputs.frame.is_none() || self.out.faults.intersects(skipped) {
+            return None;
+        }
+        let (width, height, data) = self.controller.track_mask()?;
+        Some(MaskView {
+            width,
+            height,
+            data,
+        })
     }
 }
 

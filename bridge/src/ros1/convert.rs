@@ -334,7 +334,8 @@ pub fn obstacle_markers(header: &Header, obstacles: &[ObstacleMarker], out: &mut
     }
 }
 
-/// A mono8 `sensor_msgs/Image` of a binary mask (0 or 255 per pixel, row-major, no padding),
+/// A mono8 `sensor_msgs/Image` of a binary mask (row-major, no padding; any non-zero pixel of
+/// `mask` becomes 255, so the controller's 0/1 mask shows black/white in rqt_image_view),
 /// written into `out` so the data buffer is reused.
 pub fn mask_image(header: &Header, width: u32, height: u32, mask: &[u8], out: &mut Image) {
     out.header = header.clone();
@@ -345,7 +346,8 @@ pub fn mask_image(header: &Header, width: u32, height: u32, mask: &[u8], out: &m
     out.is_bigendian = 0;
     out.step = width;
     out.data.clear();
-    out.data.extend_from_slice(mask);
+    out.data
+        .extend(mask.iter().map(|&m| if m != 0 { 255 } else { 0 }));
 }
 
 #[cfg(test)]

@@ -8,6 +8,7 @@
 
 pub mod controller;
 pub mod convert;
+pub mod lcm_bridge;
 pub mod lcm_map;
 pub mod node;
 

@@ -214,7 +214,7 @@ struct Session {
     mask: PublisherAny,
 }
 
-async fn advertise<M: Ros1Message>(
+pub(crate) async fn advertise<M: Ros1Message>(
     nh: &NodeHandle,
     topic: &str,
     latching: bool,
@@ -224,7 +224,10 @@ async fn advertise<M: Ros1Message>(
         .map_err(|e| format!("advertising {topic}: {e}"))
 }
 
-async fn subscribe(nh: &NodeHandle, topic: &str) -> Result<Option<SubscriberAny>, String> {
+pub(crate) async fn subscribe(
+    nh: &NodeHandle,
+    topic: &str,
+) -> Result<Option<SubscriberAny>, String> {
     if topic.is_empty() {
         return Ok(None);
     }
@@ -298,7 +301,7 @@ enum MasterState {
 
 /// Waits for the next message of an optional subscription (forever when absent or closed);
 /// `None` when the node lagged behind and messages were dropped.
-async fn next_of(sub: &mut Option<SubscriberAny>) -> Option<Bytes> {
+pub(crate) async fn next_of(sub: &mut Option<SubscriberAny>) -> Option<Bytes> {
     match sub {
         Some(s) => match s.next().await {
             Some(m) => m.ok(),
@@ -309,14 +312,19 @@ async fn next_of(sub: &mut Option<SubscriberAny>) -> Option<Bytes> {
 }
 
 /// Decodes a message received through `subscribe_any` (the TCPROS frame: `u32` length + body).
-fn decode<M: Ros1Message>(bytes: &[u8]) -> Result<M, String> {
+pub(crate) fn decode<M: Ros1Message>(bytes: &[u8]) -> Result<M, String> {
     M::from_framed_bytes(bytes).map_err(|e| format!("{}: {e}", M::ROS_TYPE))
 }
 
 /// Rate-limited stderr log of bad messages: the first 5, then every 100th.
-fn report_bad(count: u64, what: &str, err: &str) {
+pub(crate) fn report_bad(count: u64, what: &str, err: &str) {
+    report_bad_as("agrinav ros", count, what, err);
+}
+
+/// [`report_bad`] for another program name (`agrinav bridge`).
+pub(crate) fn report_bad_as(who: &str, count: u64, what: &str, err: &str) {
     if count <= 5 || count.is_multiple_of(100) {
-        eprintln!("agrinav ros: bad {what} #{count}: {err}");
+        eprintln!("{who}: bad {what} #{count}: {err}");
     }
 }
 
@@ -339,6 +347,8 @@ struct State<B: Brain> {
     last_scan_rx: Option<Instant>,
     markers: MarkerArray,
     mask_msg: Image,
+    /// The mask of the last step, copied out of the brain (reused).
+    mask_buf: Vec<u8>,
     seq: u32,
     last_mode: String,
 }
@@ -417,9 +427,14 @@ impl<B: Brain> State<B> {
             odom,
         };
         let brain = &mut self.brain;
+        let mask_buf = &mut self.mask_buf;
         let result = catch_unwind(AssertUnwindSafe(|| {
             let out = brain.step(&input);
-            let mask = out.mask.map(|m| (m.width, m.height, m.data.to_vec()));
+            let mask = out.mask.map(|m| {
+                mask_buf.clear();
+                mask_buf.extend_from_slice(m.data);
+                (m.width, m.height)
+            });
             (
                 out.linear_mps,
                 out.angular_radps,
@@ -446,9 +461,9 @@ impl<B: Brain> State<B> {
         obstacle_markers(&header, &obstacles, &mut markers);
         self.publish(&session.obstacles, &markers).await;
         self.markers = markers;
-        if let Some((mw, mh, data)) = mask {
+        if let Some((mw, mh)) = mask {
             let mut img = std::mem::take(&mut self.mask_msg);
-            mask_image(&header, mw, mh, &data, &mut img);
+            mask_image(&header, mw, mh, &self.mask_buf, &mut img);
             self.publish(&session.mask, &img).await;
             self.mask_msg = img;
         }
@@ -559,7 +574,7 @@ async fn connect(s: &NodeSettings, deadline: Option<Instant>) -> Option<Session>
 }
 
 #[cfg(unix)]
-async fn terminate_signal() {
+pub(crate) async fn terminate_signal() {
     use tokio::signal::unix::{SignalKind, signal};
     match (
         signal(SignalKind::interrupt()),
@@ -576,7 +591,7 @@ async fn terminate_signal() {
 }
 
 #[cfg(not(unix))]
-async fn terminate_signal() {
+pub(crate) async fn terminate_signal() {
     let _ = tokio::signal::ctrl_c().await;
 }
 
@@ -617,6 +632,7 @@ async fn run_async<B: Brain>(settings: NodeSettings, brain: B) -> Result<Counter
         last_scan_rx: None,
         markers: MarkerArray::default(),
         mask_msg: Image::default(),
+        mask_buf: Vec::new(),
         seq: 0,
         last_mode: String::new(),
         settings: settings.clone(),

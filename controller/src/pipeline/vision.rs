@@ -226,6 +226,15 @@ impl VisionPipeline {
         &self.eroded
     }
 
+    /// The eroded mask (1 = track, packed `width·height`) of the last frame the pipeline
+    /// processed, with its size; `None` before the first frame (or if the last frame changed
+    /// the size and was then refused).
+    pub fn eroded_mask_view(&self) -> Option<(u32, u32, &[u8])> {
+        let sp = self.size.as_ref()?;
+        let n = sp.width as usize * sp.height as usize;
+        (n > 0 && self.eroded.len() == n).then_some((sp.width, sp.height, &self.eroded[..]))
+    }
+
     fn params_for(&mut self, width: u32, height: u32) -> Result<(), VisionError> {
         if self
             .size
