@@ -123,9 +123,10 @@ def rec_frame(stamp, w, h, data):
 
 class Collector:
     def __init__(self):
-        self.cmd, self.status, self.lock = [], [], threading.Lock()
+        self.cmd, self.status, self.mask, self.lock = [], [], [], threading.Lock()
         rospy.Subscriber("/cmd_vel", Twist, self.on_cmd, queue_size=1000)
         rospy.Subscriber("/agrinav/status", String, self.on_status, queue_size=1000)
+        rospy.Subscriber("/agrinav/track_mask", Image, self.on_mask, queue_size=1000)
 
     def on_cmd(self, m):
         with self.lock:
@@ -135,9 +136,19 @@ class Collector:
         with self.lock:
             self.status.append(json.loads(m.data))
 
+    def on_mask(self, m):
+        """A summary of the track mask: size, encoding, pixel values, white pixels per column."""
+        d = bytes(m.data)
+        w = m.width
+        cols = [d[x::w].count(255) for x in range(w)] if w else []
+        with self.lock:
+            self.mask.append({"width": m.width, "height": m.height, "encoding": m.encoding, "step": m.step,
+                              "len": len(d), "values": sorted(set(d)), "white_per_column": cols,
+                              "stamp_us": stamp_us(m.header.stamp), "frame_id": m.header.frame_id})
+
     def dump(self, path):
         with self.lock:
-            json.dump({"cmd_vel": self.cmd, "status": self.status}, open(path, "w"))
+            json.dump({"cmd_vel": self.cmd, "status": self.status, "track_mask": self.mask}, open(path, "w"))
 
 
 def wait_for(pred, timeout_s, what):

@@ -163,6 +163,31 @@ def test_rosbag_of_a_run_plays_back_into_agrinav_with_the_same_outputs(ros, tmp_
     assert live == [s["outputs"] for s in offline]
 
 
+def test_eroded_track_mask_is_published_as_mono8_where_the_track_is(ros, tmp_path):
+    node = start_agrinav(ros)
+    out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
+    ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 10, "--camera", "raw"], "peer")
+    stop_agrinav(ros, node)
+    masks = json.loads(out.read_text())["track_mask"]
+    # one mask per step that had a new frame (every step here), stamped like the step's scan
+    assert len(masks) == 10, len(masks)
+    stamps = [s["time_us"] for s in json.loads(out.read_text())["status"] if "time_us" in s]
+    assert [m["stamp_us"] for m in masks] == stamps[-10:]
+    for i, m in enumerate(masks):
+        assert (m["width"], m["height"], m["step"], m["len"]) == (160, 120, 160, 160 * 120)
+        assert m["encoding"] == "mono8" and m["frame_id"] == "base_link"
+        assert m["values"] == [0, 255]
+        # the peer's green band spans columns [left, left + 40) of frame i (ros_peer.make_rgb)
+        left = 160 // 2 - 160 // 8 + (i % 5) * 2
+        cols = m["white_per_column"]
+        inside = sum(cols[left:left + 40])
+        outside = sum(cols) - inside
+        assert outside == 0, (i, cols)
+        # erosion eats the band's edges, not its middle: the centre columns are white top to bottom
+        assert cols[left + 20] == 120 and cols[left + 19] == 120, (i, cols)
+        assert inside >= 0.4 * 40 * 120, (i, inside)
+
+
 def test_bad_messages_are_counted_not_fatal_and_stale_scan_zeroes_cmd_vel(ros, tmp_path):
     node = start_agrinav(ros, "--scan-stale-ms", 300)
     ros.run([ROS_PY, PEER, "bad", "--count", 8], "bad")

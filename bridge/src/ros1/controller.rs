@@ -97,3 +97,60 @@ impl Brain for ControllerBrain {
         self.step_inputs(&inputs)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agrinav_controller::pipeline::vision::packed_frame;
+    use agrinav_controller::vision::frame::PixelFormat;
+
+    /// A green band (columns 24..40 of 64) on brown soil, rgb8.
+    fn band() -> Vec<u8> {
+        let (w, h) = (64usize, 48usize);
+        let mut px = Vec::with_capacity(w * h * 3);
+        for _ in 0..h {
+            for x in 0..w {
+                px.extend_from_slice(if (24..40).contains(&x) {
+                    &[40, 170, 60]
+                } else {
+                    &[120, 90, 60]
+                });
+            }
+        }
+        px
+    }
+
+    #[test]
+    fn mask_comes_with_the_step_that_processed_a_frame_only() {
+        let mut brain = ControllerBrain::new(Config::default(), None).unwrap();
+        let px = band();
+        let frame = packed_frame(64, 48, PixelFormat::Rgb8, &px);
+        let with = Inputs {
+            time_us: 0,
+            scan: None,
+            frame: Some(frame),
+            odometry: None,
+        };
+        let out = brain.step_inputs(&with);
+        let mask = out.mask.expect("a mask for the step with a frame");
+        assert_eq!(
+            (mask.width, mask.height, mask.data.len()),
+            (64, 48, 64 * 48)
+        );
+        let row = &mask.data[20 * 64..21 * 64];
+        assert!(row[..24].iter().chain(&row[40..]).all(|&m| m == 0));
+        assert!(row[28..36].iter().all(|&m| m == 1), "{row:?}");
+        let without = Inputs {
+            time_us: 100_000,
+            frame: None,
+            ..with
+        };
+        assert!(brain.step_inputs(&without).mask.is_none());
+        let bad = Inputs {
+            time_us: 200_000,
+            frame: Some(packed_frame(64, 48, PixelFormat::Rgb8, &px[..10])),
+            ..with
+        };
+        assert!(brain.step_inputs(&bad).mask.is_none());
+    }
+}

@@ -234,13 +234,6 @@ impl Translator {
     /// ROS Image -> LCM image_t.
     pub fn ros_image_to_lcm(&mut self, framed: &[u8]) -> Result<Vec<u8>, TranslateError> {
         let msg = decode::<Image>(framed).map_err(TranslateError::RosDecode)?;
-        let expected = msg.step as usize * msg.height as usize;
-        if msg.data.len() < expected || msg.data.is_empty() {
-            return Err(TranslateError::Map(MapError::Size {
-                size: i32::try_from(expected).unwrap_or(i32::MAX),
-                len: msg.data.len(),
-            }));
-        }
         lcm_bytes(&image_to_lcm(&msg)?)
     }
 

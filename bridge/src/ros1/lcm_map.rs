@@ -41,6 +41,18 @@ pub enum MapError {
     /// Compressed data could not be decoded (PNG, which bot_core cannot carry compressed).
     #[error(transparent)]
     Image(#[from] ImageConvertError),
+    /// A raw image holds fewer bytes than `step * height`.
+    #[error("image of {height} rows of {step} B needs {needed} B, has {len}")]
+    ShortImage {
+        /// Bytes per row.
+        step: u32,
+        /// Rows.
+        height: u32,
+        /// `step * height`.
+        needed: u64,
+        /// Data bytes.
+        len: usize,
+    },
     /// `size` disagrees with the data length.
     #[error("image_t size {size} but {len} data bytes")]
     Size {
@@ -172,8 +184,18 @@ fn raw_image_t(
     })
 }
 
-/// `sensor_msgs/Image` -> `bot_core.image_t` (raw).
+/// `sensor_msgs/Image` -> `bot_core.image_t` (raw); an image with fewer bytes than
+/// `step * height` (or none) is refused.
 pub fn image_to_lcm(msg: &Image) -> Result<image_t, MapError> {
+    let needed = u64::from(msg.step) * u64::from(msg.height);
+    if msg.data.is_empty() || (msg.data.len() as u64) < needed {
+        return Err(MapError::ShortImage {
+            step: msg.step,
+            height: msg.height,
+            needed,
+            len: msg.data.len(),
+        });
+    }
     raw_image_t(
         msg.header.stamp.as_micros(),
         msg.width,
