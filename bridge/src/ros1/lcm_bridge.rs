@@ -397,17 +397,14 @@ fn spawn_lcm_receiver(
     Ok(handle)
 }
 
+/// (channel, encoded message) for the LCM publisher thread.
+type LcmOut = std::sync::mpsc::Sender<(Arc<str>, Vec<u8>)>;
+
 /// The LCM publisher thread: publishes what arrives on the returned sender until it is dropped.
 fn spawn_lcm_publisher(
     url: String,
     shared: Arc<LcmShared>,
-) -> Result<
-    (
-        std::sync::mpsc::Sender<(Arc<str>, Vec<u8>)>,
-        std::thread::JoinHandle<()>,
-    ),
-    BridgeError,
-> {
+) -> Result<(LcmOut, std::thread::JoinHandle<()>), BridgeError> {
     let (tx, rx) = std::sync::mpsc::channel::<(Arc<str>, Vec<u8>)>();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let handle = std::thread::Builder::new()
@@ -514,7 +511,7 @@ struct Bridge {
     counters: BridgeCounters,
     ros_echo: EchoFilter,
     lcm_echo: EchoFilter,
-    lcm_tx: std::sync::mpsc::Sender<(Arc<str>, Vec<u8>)>,
+    lcm_tx: LcmOut,
     scan_channel: Arc<str>,
     camera_channel: Arc<str>,
     cmd_channel: Arc<str>,
@@ -523,14 +520,14 @@ struct Bridge {
 const WHO: &str = "agrinav bridge";
 
 impl Bridge {
-    fn to_lcm(&mut self, channel: &Arc<str>, bytes: Vec<u8>) {
+    fn publish_lcm(&mut self, channel: &Arc<str>, bytes: Vec<u8>) {
         self.lcm_echo.published(channel, &bytes, Instant::now());
         if self.lcm_tx.send((channel.clone(), bytes)).is_err() {
             self.counters.publish_errors += 1;
         }
     }
 
-    async fn to_ros(&mut self, publisher: &Option<PublisherAny>, topic: &str, bytes: Vec<u8>) {
+    async fn publish_ros(&mut self, publisher: &Option<PublisherAny>, topic: &str, bytes: Vec<u8>) {
         let Some(p) = publisher else { return };
         self.ros_echo.published(topic, &bytes, Instant::now());
         if p.publish(&bytes).await.is_err() {
@@ -553,12 +550,12 @@ impl Bridge {
             (Ok(out), 0) => {
                 self.counters.scans_to_lcm += 1;
                 let ch = self.scan_channel.clone();
-                self.to_lcm(&ch, out);
+                self.publish_lcm(&ch, out);
             }
             (Ok(out), _) => {
                 self.counters.images_to_lcm += 1;
                 let ch = self.camera_channel.clone();
-                self.to_lcm(&ch, out);
+                self.publish_lcm(&ch, out);
             }
             (Err(e), 0) => {
                 self.counters.bad_ros_scans += 1;
@@ -594,7 +591,7 @@ impl Bridge {
                 Ok(out) => {
                     self.counters.scans_to_ros += 1;
                     let topic = self.s.scan_topic.clone();
-                    self.to_ros(&ros.scan_out, &topic, out).await;
+                    self.publish_ros(&ros.scan_out, &topic, out).await;
                 }
                 Err(e) => {
                     self.counters.bad_lcm_scans += 1;
@@ -610,7 +607,7 @@ impl Bridge {
                             (&ros.compressed_out, self.s.compressed_topic.clone())
                         }
                     };
-                    self.to_ros(publisher, &topic, out).await;
+                    self.publish_ros(publisher, &topic, out).await;
                 }
                 Err(e) => {
                     self.counters.bad_lcm_images += 1;
@@ -626,7 +623,7 @@ impl Bridge {
                 Ok(out) => {
                     self.counters.cmds_to_ros += 1;
                     let topic = self.s.cmd_vel_topic.clone();
-                    self.to_ros(&ros.cmd_out, &topic, out).await;
+                    self.publish_ros(&ros.cmd_out, &topic, out).await;
                 }
                 Err(e) => {
                     self.counters.bad_lcm_cmds += 1;
