@@ -136,7 +136,11 @@ def test_cmd_vel_equals_controller_outputs_for_the_same_inputs(ros, tmp_path, ca
 def test_rosbag_of_a_run_plays_back_into_agrinav_with_the_same_outputs(ros, tmp_path):
     bag = tmp_path / "run.bag"
     node = start_agrinav(ros)
-    recorder = ros.start(["rosbag", "record", "-O", bag, "/scan", "/image_raw", "/cmd_vel"], "record")
+    # rosbag's recorder refuses to record (and drops its subscriptions, so the peer waits for it
+    # in vain) when the disk has less than --min-space free, 1 GB by default: this bag is < 2 MB.
+    # (`--` passes the option to the C++ recorder; Debian's `rosbag record` front end lacks it.)
+    recorder = ros.start(["rosbag", "record", "-O", bag, "/scan", "/image_raw", "/cmd_vel", "--",
+                          "--min-space", "20M"], "record")
     out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
     ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 20, "--subscribers", 2], "peer")
     ros.stop(recorder)
