@@ -1,7 +1,12 @@
 <!-- agrinav as the local planner of a ROS 1 robot: rplidar_ros /scan + a camera in, /cmd_vel out.
      The binary is found as package "agrinav" (bridge/package.xml; put `agrinav` in that directory
      or on ROS_PACKAGE_PATH's agrinav package), or set `bin` to its absolute path.
-     roslaunch agrinav agrinav.launch config:=/path/controller.toml compressed:=true -->
+     roslaunch agrinav agrinav.launch config:=/path/controller.toml compressed:=true
+     Private parameters (<param> inside the node, or rosparam set /agrinav/...) win over these
+     arguments and the config file: ~scan_topic, ~image_topic, ~compressed, ~odom_topic,
+     ~camera_info_topic, ~cmd_vel_topic, ~obstacles_topic, ~status_topic, ~mask_topic,
+     ~base_frame, ~lidar_pose, ~scan_stale_ms, ~input_stale_ms, ~config, and controller keys as
+     ~controller/<section>/<key>, e.g. <param name="controller/control/max_speed_mps" value="0.5"/> -->
 <launch>
   <arg name="config" default="" doc="controller TOML (empty: the paper's defaults)"/>
   <arg name="scan" default="/scan"/>

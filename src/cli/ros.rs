@@ -4,9 +4,11 @@
 use super::common::load_config;
 use agrinav_bridge::ros1::NodeSettings;
 use agrinav_bridge::ros1::controller::ControllerBrain;
+use agrinav_bridge::ros1::params::private_params;
 use agrinav_controller::step::SensorPose;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// Arguments of `agrinav ros`.
 #[derive(clap::Args)]
@@ -72,8 +74,6 @@ pub struct RosArgs {
 
 /// Runs `agrinav ros`.
 pub fn run(a: RosArgs) -> Result<std::process::ExitCode> {
-    let config = a.config.filter(|p| !p.is_empty()).map(PathBuf::from);
-    let cfg = load_config(config.as_deref(), &a.set)?;
     let mut s = NodeSettings {
         master_uri: a
             .master_uri
@@ -92,7 +92,26 @@ pub fn run(a: RosArgs) -> Result<std::process::ExitCode> {
         ..NodeSettings::default()
     };
     s.apply_ros_args(&a.remaps)?;
-    let pose = match a.lidar_pose.as_deref().map(str::trim) {
+    let mut config = a.config;
+    let mut lidar_pose = a.lidar_pose;
+    let mut sets = a.set;
+    if a.replay_recording.is_none() {
+        // `~` parameters win over the command line and the config file.
+        match private_params(&s.master_uri, &s.node_name, Duration::from_secs(2)) {
+            Ok(p) => {
+                let extra = s
+                    .apply_params(&p)
+                    .context("in the node's private parameters")?;
+                config = extra.config.or(config);
+                lidar_pose = extra.lidar_pose.or(lidar_pose);
+                sets.extend(extra.controller_sets);
+            }
+            Err(e) => eprintln!("agrinav ros: private parameters not read ({e})"),
+        }
+    }
+    let config = config.filter(|p| !p.is_empty()).map(PathBuf::from);
+    let cfg = load_config(config.as_deref(), &sets)?;
+    let pose = match lidar_pose.as_deref().map(str::trim) {
         None | Some("") => None,
         Some(text) => Some(parse_pose(text)?),
     };

@@ -192,6 +192,37 @@ def test_eroded_track_mask_is_published_as_mono8_where_the_track_is(ros, tmp_pat
         assert inside >= 0.4 * 40 * 120, (i, inside)
 
 
+def test_private_parameters_override_topics_and_controller_config(ros, tmp_path):
+    def rosparam(*args):
+        subprocess.run(["rosparam", *map(str, args)], env=ros.env, check=True, timeout=20)
+
+    rosparam("set", "/agrinav/odom_topic", "/wheel/odom")
+    rosparam("set", "/agrinav/controller/control/max_speed_mps", 0.05)
+    rosparam("set", "/agrinav/controller/control/cruise_speed_mps", 0.04)
+    # the command line says 0.5 m/s; the parameter server wins
+    node = start_agrinav(ros, "--set", "control.max_speed_mps=0.5")
+    out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
+    ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 12, "--camera", "raw"], "peer")
+    info = subprocess.run(["rostopic", "info", "/wheel/odom"], env=ros.env, capture_output=True, text=True,
+                          timeout=20).stdout
+    stop_agrinav(ros, node)
+    assert "/agrinav" in info, info
+    got = json.loads(out.read_text())["cmd_vel"]
+    slow = run_agrinav("ros", "--replay-recording", rec, "--set", "control.max_speed_mps=0.05",
+                       "--set", "control.cruise_speed_mps=0.04").stdout
+    want = [[s["linear_mps"], s["angular_radps"]] for s in map(json.loads, slow.splitlines())]
+    assert contains_run(got, want), f"cmd_vel {got} is not the 0.05 m/s controller's {want}"
+    assert max(v for v, _ in want) > 0.0 and max(v for v, _ in got) <= 0.05
+    # with the command line's 0.5 m/s the same inputs give other commands
+    assert expected_cmds(rec) != want
+
+
+def test_unknown_private_parameter_is_a_clear_error(ros):
+    subprocess.run(["rosparam", "set", "/agrinav/scan_topc", "/x"], env=ros.env, check=True, timeout=20)
+    p = subprocess.run([BIN, "ros", "--duration-s", "5"], env=ros.env, capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and "unknown parameter ~scan_topc" in p.stderr, p.stderr
+
+
 def test_bad_messages_are_counted_not_fatal_and_stale_scan_zeroes_cmd_vel(ros, tmp_path):
     node = start_agrinav(ros, "--scan-stale-ms", 300)
     ros.run([ROS_PY, PEER, "bad", "--count", 8], "bad")

@@ -11,5 +11,6 @@ pub mod convert;
 pub mod lcm_bridge;
 pub mod lcm_map;
 pub mod node;
+pub mod params;
 
 pub use node::{Brain, Counters, MaskView, NodeError, NodeSettings, OdomSample, StepIn, StepOut};
