@@ -1,6 +1,6 @@
 """rospy side of the `agrinav bridge` test. Run with /usr/bin/python3 (Debian's ROS modules).
 
-    bridge_ros_peer.py --out OUT.json --ready READY --jpeg FILE.jpg --seconds S
+    bridge_ros_peer.py --out OUT.json --ready READY --jpeg FILE.jpg --seconds S [--listen-only]
 
 Publishes 5 LaserScans on /scan, 3 rgb8 Images on /image_raw, 3 JPEG CompressedImages on
 /image_raw/compressed and one malformed Image (data too short), all with frame_id "peer";
@@ -51,6 +51,7 @@ def main():
     p.add_argument("--ready", required=True)
     p.add_argument("--jpeg", required=True)
     p.add_argument("--seconds", type=float, default=6.0)
+    p.add_argument("--listen-only", action="store_true", help="publish nothing, only record")
     a = p.parse_args()
     rospy.init_node("bridge_peer", anonymous=True, disable_signals=True)
     got = {"cmd_vel": [], "scan": [], "image_raw": [], "compressed": []}
@@ -83,24 +84,25 @@ def main():
     raw_pub = rospy.Publisher("/image_raw", Image, queue_size=100)
     jpg_pub = rospy.Publisher("/image_raw/compressed", CompressedImage, queue_size=100)
     t0 = time.monotonic()
-    while not (all(p.get_num_connections() >= 1 for p in (scan_pub, raw_pub, jpg_pub))
-               and subs[0].get_num_connections() >= 1):
+    pubs = [] if a.listen_only else [scan_pub, raw_pub, jpg_pub]
+    while not (all(p.get_num_connections() >= 1 for p in pubs) and subs[0].get_num_connections() >= 1):
         if time.monotonic() - t0 > 20:
             raise SystemExit("timed out waiting for the bridge to connect")
         time.sleep(0.05)
     time.sleep(0.5)
     open(a.ready, "w").write("ready")
     jpeg = open(a.jpeg, "rb").read()
-    for i in range(N_SCANS):
+    for i in range(0 if a.listen_only else N_SCANS):
         scan_pub.publish(scan(i))
         time.sleep(0.05)
-    for i in range(N_RAW):
+    for i in range(0 if a.listen_only else N_RAW):
         raw_pub.publish(raw(i))
         time.sleep(0.05)
-    bad = raw(9)
-    bad.data = bad.data[:5]
-    raw_pub.publish(bad)
-    for i in range(N_JPEG):
+    if not a.listen_only:
+        bad = raw(9)
+        bad.data = bad.data[:5]
+        raw_pub.publish(bad)
+    for i in range(0 if a.listen_only else N_JPEG):
         c = CompressedImage(format="jpeg", data=jpeg)
         c.header.stamp = rospy.Time(1_700_000_300 + i, 0)
         c.header.frame_id = "peer"

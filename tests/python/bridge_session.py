@@ -6,7 +6,9 @@ namespace (the test starts it with `unshare -n`, lo up, 224.0.0.0/4 routed to lo
 ROS: Debian rosmaster on 127.0.0.1 and a rospy peer (bridge_ros_peer.py, /usr/bin/python3).
 LCM: PyPI lcm on udpm with `lcm-gen -p` types. The session publishes drive commands, one scan,
 one GRAY and one MJPEG image and a malformed message per channel on LCM while the rospy peer
-publishes scans and images on ROS; everything seen on LCM is recorded; the bridge gets SIGINT.
+publishes scans and images on ROS; everything seen on LCM is recorded. Then rosmaster restarts,
+the bridge must register again and a second peer receives two more commands; the bridge gets
+SIGINT.
 """
 
 import argparse
@@ -26,6 +28,7 @@ import lcm
 URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 PEER = pathlib.Path(__file__).with_name("bridge_ros_peer.py")
 CMDS = [(0.1, -0.05), (0.2, 0.0), (0.3, 0.25), (0.0, 0.0)]
+CMDS_AFTER_RESTART = [(0.11, 0.22), (0.33, -0.44)]
 
 
 def wait_port(port, timeout=15):
@@ -144,6 +147,37 @@ def main():
         sent["peer_jpeg"] = list(jpg_path.read_bytes())
         peer.wait(timeout=40)
         result["peer_rc"] = peer.returncode
+        # The master restarts: the bridge must register again, and commands flow to a new peer.
+        master.send_signal(signal.SIGINT)
+        master.wait(timeout=10)
+        procs.remove((master, "rosmaster"))
+        time.sleep(1.5)
+        master = subprocess.Popen(["rosmaster", "--core", "-p", "11311"], env=env, stdout=logs["master"],
+                                  stderr=subprocess.STDOUT)
+        procs.append((master, "rosmaster (restarted)"))
+        wait_port(11311)
+        t0 = time.monotonic()
+        while "/agrinav_bridge" not in subprocess.run(["rostopic", "info", "/cmd_vel"], env=env, capture_output=True,
+                                                       text=True, timeout=20).stdout:
+            if time.monotonic() - t0 > 30:
+                raise SystemExit("the bridge did not register again with the restarted master")
+            time.sleep(0.3)
+        ready2 = tmp / "ready2"
+        peer2 = subprocess.Popen(["/usr/bin/python3", PEER, "--out", tmp / "peer2.json", "--ready", ready2,
+                                  "--jpeg", jpg_path, "--seconds", "5", "--listen-only"], env=env,
+                                 stdout=logs["peer"], stderr=subprocess.STDOUT)
+        procs.append((peer2, "rospy peer 2"))
+        wait_file(ready2, 30, "the second rospy peer to see the bridge",
+                  [(peer2, "rospy peer 2"), (bridge, "agrinav bridge"), (master, "rosmaster (restarted)")])
+        for v, w in CMDS_AFTER_RESTART:
+            c = agrinav.drive_command_t()
+            c.utime, c.v_mps, c.omega_radps, c.mode = 2, v, w, agrinav.drive_command_t.MODE_TRACK
+            pub.publish("AGRINAV_CMD", c.encode())
+            time.sleep(0.05)
+        sent["cmds_after_restart"] = CMDS_AFTER_RESTART
+        peer2.wait(timeout=40)
+        result["peer2_rc"] = peer2.returncode
+        result["ros_after_restart"] = json.loads((tmp / "peer2.json").read_text())
         time.sleep(0.5)
         t_sig = time.monotonic()
         bridge.send_signal(signal.SIGINT)

@@ -1,7 +1,8 @@
 """`agrinav bridge` between real peers on both buses, inside a private network namespace: Debian
 rosmaster + a rospy peer (/usr/bin/python3) on 127.0.0.1, PyPI lcm with `lcm-gen -p` types on
 udpm. Checks the documented field mapping (bridge/src/ros1/lcm_map.rs) field by field, that
-nothing is bridged back (no loops), that malformed messages are counted, and a clean SIGINT exit."""
+nothing is bridged back (no loops), that malformed messages are counted, that the bridge
+registers again after rosmaster restarts, and a clean SIGINT exit."""
 
 import json
 import math
@@ -92,6 +93,13 @@ def test_lcm_scan_and_images_arrive_on_ros(session):
     assert c["format"] == "jpeg" and c["data"] == sent["mjpeg"]["data"]
 
 
+def test_bridge_registers_again_after_the_master_restarts(session):
+    assert session["peer2_rc"] == 0, session["peer_log"]
+    assert session["counters"]["reconnects"] >= 1, session["bridge_log"]
+    got = session["ros_after_restart"]["cmd_vel"]
+    assert got == [[v, w, 0.0, 0.0, 0.0, 0.0] for v, w in session["sent"]["cmds_after_restart"]]
+
+
 def test_malformed_messages_are_counted_loops_are_cut_and_sigint_exits_cleanly(session):
     c = session["counters"]
     assert session["bridge_rc"] == 0, session["bridge_log"]
@@ -99,7 +107,7 @@ def test_malformed_messages_are_counted_loops_are_cut_and_sigint_exits_cleanly(s
     assert (c["bad_lcm_scans"], c["bad_lcm_images"], c["bad_lcm_cmds"]) == (1, 1, 1), c
     assert c["bad_ros_images"] == 1 and c["bad_ros_scans"] == 0, c
     assert (c["scans_to_lcm"], c["images_to_lcm"]) == (5, 6), c
-    assert (c["scans_to_ros"], c["images_to_ros"], c["cmds_to_ros"]) == (1, 2, 4), c
+    assert (c["scans_to_ros"], c["images_to_ros"], c["cmds_to_ros"]) == (1, 2, 6), c
     # every message published on LCM came back to the bridge's own LCM subscription and was dropped
     assert c["echoes_dropped"] >= 11, c
     assert c["publish_errors"] == 0 and c["callback_panics"] == 0, c

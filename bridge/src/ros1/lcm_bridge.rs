@@ -24,14 +24,18 @@
 //! own `Lcm` instance each (liblcm handles are not `Send`): a receiver that handles messages and
 //! hands their bytes to the ROS side through a bounded queue (overflow is counted as
 //! `lagged`), and a publisher that publishes what the ROS side queues. Malformed messages on
-//! either bus are counted, never fatal. SIGINT/SIGTERM end the bridge cleanly.
+//! either bus are counted, never fatal. SIGINT/SIGTERM end the bridge cleanly. When the ROS master
+//! restarts, the bridge registers again (checked every second, as `agrinav ros` does).
 
 use super::convert::CompressedDecoder;
 use super::lcm_map::{
     LcmScanDefaults, MapError, RosImage, command_to_twist, compressed_to_lcm, image_from_lcm,
     image_to_lcm, scan_from_lcm, scan_to_lcm,
 };
-use super::node::{advertise, decode, next_of, report_bad_as, subscribe, terminate_signal};
+use super::node::{
+    MasterState, MasterWatch, advertise, decode, next_of, report_bad_as, subscribe,
+    terminate_signal,
+};
 use crate::lcm::node::exact;
 use crate::lcm::{Handled, Lcm, LcmError};
 use agrinav_lcm_types::lcm::LcmType;
@@ -51,6 +55,8 @@ use thiserror::Error;
 pub const ECHO_MEMORY: usize = 256;
 /// How long the loop filter remembers a published message.
 pub const ECHO_TTL: Duration = Duration::from_secs(2);
+/// How often the master is asked whether it still knows the bridge.
+const MASTER_CHECK: Duration = Duration::from_secs(1);
 /// Messages from LCM waiting for the ROS side before new ones are dropped.
 const LCM_QUEUE: usize = 64;
 
@@ -142,6 +148,8 @@ pub struct BridgeCounters {
     pub publish_errors: u64,
     /// Panics caught in LCM callbacks.
     pub callback_panics: u64,
+    /// Registrations again after the ROS master restarted.
+    pub reconnects: u64,
 }
 
 /// Why the bridge could not run.
@@ -454,6 +462,7 @@ async fn maybe_advertise<M: Ros1Message>(
 
 struct RosSide {
     _nh: NodeHandle,
+    watch: MasterWatch,
     scan_in: Option<SubscriberAny>,
     image_in: Option<SubscriberAny>,
     compressed_in: Option<SubscriberAny>,
@@ -477,6 +486,7 @@ impl RosSide {
         };
         let (r2l, l2r) = (s.ros_to_lcm, s.lcm_to_ros);
         Ok(RosSide {
+            watch: MasterWatch::new(&nh, &s.master_uri, &s.node_name).await?,
             scan_out: maybe_advertise::<LaserScan>(&nh, &on(l2r, &s.scan_topic, &s.scan_channel))
                 .await?,
             image_out: maybe_advertise::<Image>(&nh, &on(l2r, &s.image_topic, &s.camera_channel))
@@ -692,6 +702,7 @@ async fn run_async(s: BridgeSettings) -> Result<BridgeCounters, BridgeError> {
     };
     let mut ros = ros;
     let mut tick = tokio::time::interval(Duration::from_millis(100));
+    let mut last_master_check = Instant::now();
     let shutdown = terminate_signal();
     tokio::pin!(shutdown);
     let (scan_topic, image_topic, compressed_topic) = (
@@ -721,6 +732,22 @@ async fn run_async(s: BridgeSettings) -> Result<BridgeCounters, BridgeError> {
             _ = tick.tick() => {
                 if stop_at.is_some_and(|t| Instant::now() >= t) {
                     break;
+                }
+                if last_master_check.elapsed() >= MASTER_CHECK {
+                    last_master_check = Instant::now();
+                    // A master that answers but does not know us restarted: register again
+                    // (a master that is down: keep the peer connections and look again later).
+                    if ros.watch.state().await == MasterState::Forgotten {
+                        eprintln!("agrinav bridge: the master restarted; registering again");
+                        match RosSide::open(&b.s).await {
+                            Ok(fresh) => {
+                                ros = fresh;
+                                b.counters.reconnects += 1;
+                                eprintln!("agrinav bridge: registered again");
+                            }
+                            Err(e) => eprintln!("agrinav bridge: registering again failed ({e}); retrying"),
+                        }
+                    }
                 }
             }
         }

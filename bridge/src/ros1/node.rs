@@ -200,10 +200,48 @@ pub struct Counters {
     pub publish_errors: u64,
 }
 
+/// Asks the master whether it still knows a node (to notice a master restart).
+pub(crate) struct MasterWatch {
+    master: MasterClient,
+    /// The node's global name (`/agrinav`).
+    pub(crate) node_name: String,
+}
+
+impl MasterWatch {
+    /// A watch on the node behind `nh`, registered as `node_name`.
+    pub(crate) async fn new(
+        nh: &NodeHandle,
+        master_uri: &str,
+        node_name: &str,
+    ) -> Result<MasterWatch, String> {
+        let client_uri = nh.get_client_uri().await.map_err(|e| e.to_string())?;
+        let node_name = if node_name.starts_with('/') {
+            node_name.to_owned()
+        } else {
+            format!("/{node_name}")
+        };
+        let master = MasterClient::new(master_uri, client_uri, format!("{node_name}_health"))
+            .await
+            .map_err(|e| e.to_string())?;
+        Ok(MasterWatch { master, node_name })
+    }
+
+    /// Whether the master still lists this node.
+    pub(crate) async fn state(&self) -> MasterState {
+        let timeout = Duration::from_millis(500);
+        match tokio::time::timeout(timeout, self.master.lookup_node(&self.node_name)).await {
+            Ok(Ok(_)) => MasterState::Registered,
+            _ => match tokio::time::timeout(timeout, self.master.get_uri()).await {
+                Ok(Ok(_)) => MasterState::Forgotten,
+                _ => MasterState::Down,
+            },
+        }
+    }
+}
+
 struct Session {
     _nh: NodeHandle,
-    master: MasterClient,
-    node_name: String,
+    watch: MasterWatch,
     scan: Option<SubscriberAny>,
     image: Option<SubscriberAny>,
     odom: Option<SubscriberAny>,
@@ -242,15 +280,7 @@ impl Session {
         let nh = NodeHandle::new(&s.master_uri, &s.node_name)
             .await
             .map_err(|e| e.to_string())?;
-        let client_uri = nh.get_client_uri().await.map_err(|e| e.to_string())?;
-        let node_name = if s.node_name.starts_with('/') {
-            s.node_name.clone()
-        } else {
-            format!("/{}", s.node_name)
-        };
-        let master = MasterClient::new(&s.master_uri, client_uri, format!("{node_name}_health"))
-            .await
-            .map_err(|e| e.to_string())?;
+        let watch = MasterWatch::new(&nh, &s.master_uri, &s.node_name).await?;
         let cmd_vel = advertise::<Twist>(&nh, &s.cmd_vel_topic, false).await?;
         let obstacles = advertise::<MarkerArray>(&nh, &s.obstacles_topic, false).await?;
         let status = advertise::<std_msgs::String>(&nh, &s.status_topic, false).await?;
@@ -261,8 +291,7 @@ impl Session {
         let camera_info = subscribe(&nh, &s.camera_info_topic).await?;
         Ok(Session {
             _nh: nh,
-            master,
-            node_name,
+            watch,
             scan,
             image,
             odom,
@@ -273,23 +302,11 @@ impl Session {
             mask,
         })
     }
-
-    /// Whether the master still lists this node.
-    async fn master_state(&self) -> MasterState {
-        let timeout = Duration::from_millis(500);
-        match tokio::time::timeout(timeout, self.master.lookup_node(&self.node_name)).await {
-            Ok(Ok(_)) => MasterState::Registered,
-            _ => match tokio::time::timeout(timeout, self.master.get_uri()).await {
-                Ok(Ok(_)) => MasterState::Forgotten,
-                _ => MasterState::Down,
-            },
-        }
-    }
 }
 
 /// What the periodic master check found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum MasterState {
+pub(crate) enum MasterState {
     /// The master knows this node.
     Registered,
     /// A master answers but does not know this node: it restarted, so register again.
@@ -619,7 +636,7 @@ async fn run_async<B: Brain>(settings: NodeSettings, brain: B) -> Result<Counter
     };
     eprintln!(
         "agrinav ros: node {} up, master {}",
-        session.node_name, settings.master_uri
+        session.watch.node_name, settings.master_uri
     );
     let mut state = State {
         brain,
@@ -674,7 +691,7 @@ async fn run_async<B: Brain>(settings: NodeSettings, brain: B) -> Result<Counter
                 }
                 if last_master_check.elapsed() >= Duration::from_millis(settings.master_check_ms) {
                     last_master_check = Instant::now();
-                    if session.master_state().await == MasterState::Forgotten {
+                    if session.watch.state().await == MasterState::Forgotten {
                         eprintln!("agrinav ros: the master restarted; registering again");
                         // Stop the robot through the existing peer connections first.
                         state.zero(&session).await;
