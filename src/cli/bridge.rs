@@ -79,10 +79,7 @@ pub fn run(a: BridgeArgs) -> Result<std::process::ExitCode> {
         "--duration-s must be finite and not negative"
     );
     let s = BridgeSettings {
-        master_uri: a
-            .master_uri
-            .or_else(|| std::env::var("ROS_MASTER_URI").ok())
-            .unwrap_or_else(|| "http://localhost:11311".into()),
+        master_uri: super::ros::master_uri(a.master_uri),
         node_name: a.name,
         lcm_url: a.lcm_url,
         ros_to_lcm: a.direction != Direction::LcmToRos,

@@ -75,10 +75,7 @@ pub struct RosArgs {
 /// Runs `agrinav ros`.
 pub fn run(a: RosArgs) -> Result<std::process::ExitCode> {
     let mut s = NodeSettings {
-        master_uri: a
-            .master_uri
-            .or_else(|| std::env::var("ROS_MASTER_URI").ok())
-            .unwrap_or_else(|| "http://localhost:11311".into()),
+        master_uri: master_uri(a.master_uri),
         node_name: a.name,
         scan_topic: a.scan_topic,
         image_topic: a.image_topic,
@@ -144,6 +141,12 @@ fn replay(brain: &mut ControllerBrain, path: &std::path::Path) -> Result<std::pr
         writeln!(stdout, "{line}")?;
     }
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// `--master-uri`, else $ROS_MASTER_URI, else `http://localhost:11311`.
+pub fn master_uri(flag: Option<String>) -> String {
+    flag.or_else(|| std::env::var("ROS_MASTER_URI").ok())
+        .unwrap_or_else(|| "http://localhost:11311".into())
 }
 
 /// `x_m,y_m,yaw_rad`.
