@@ -133,15 +133,14 @@ def test_cmd_vel_equals_controller_outputs_for_the_same_inputs(ros, tmp_path, ca
     assert live == [s["outputs"] for s in offline]
 
 
-# Known flake (seen 2026-12-13, root cause open): run after the cmd_vel tests in one pytest
-# process, the rospy peer sometimes rejects the node's /scan connection ("Inbound TCP/IP
-# connection failed: 'utf-8' codec can't decode byte 0xb5") and times out waiting for its two
-# subscribers; alone it passes. Each rerun starts a fresh master, node and peer.
-@pytest.mark.flaky(reruns=2)
 def test_rosbag_of_a_run_plays_back_into_agrinav_with_the_same_outputs(ros, tmp_path):
     bag = tmp_path / "run.bag"
     node = start_agrinav(ros)
-    recorder = ros.start(["rosbag", "record", "-O", bag, "/scan", "/image_raw", "/cmd_vel"], "record")
+    # rosbag's recorder refuses to record (and drops its subscriptions, so the peer waits for it
+    # in vain) when the disk has less than --min-space free, 1 GB by default: this bag is < 2 MB.
+    # (`--` passes the option to the C++ recorder; Debian's `rosbag record` front end lacks it.)
+    recorder = ros.start(["rosbag", "record", "-O", bag, "/scan", "/image_raw", "/cmd_vel", "--",
+                          "--min-space", "20M"], "record")
     out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
     ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 20, "--subscribers", 2], "peer")
     ros.stop(recorder)
@@ -166,6 +165,62 @@ def test_rosbag_of_a_run_plays_back_into_agrinav_with_the_same_outputs(ros, tmp_
     assert contains_run(played["cmd_vel"], want), f"playback gave {played['cmd_vel']}, the live run {want}"
     live = [s["controller"] for s in played["status"] if "controller" in s]
     assert live == [s["outputs"] for s in offline]
+
+
+def test_eroded_track_mask_is_published_as_mono8_where_the_track_is(ros, tmp_path):
+    node = start_agrinav(ros)
+    out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
+    ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 10, "--camera", "raw"], "peer")
+    stop_agrinav(ros, node)
+    masks = json.loads(out.read_text())["track_mask"]
+    # one mask per step that had a new frame (every step here), stamped like the step's scan
+    assert len(masks) == 10, len(masks)
+    stamps = [s["time_us"] for s in json.loads(out.read_text())["status"] if "time_us" in s]
+    assert [m["stamp_us"] for m in masks] == stamps[-10:]
+    for i, m in enumerate(masks):
+        assert (m["width"], m["height"], m["step"], m["len"]) == (160, 120, 160, 160 * 120)
+        assert m["encoding"] == "mono8" and m["frame_id"] == "base_link"
+        assert m["values"] == [0, 255]
+        # the peer's green band spans columns [left, left + 40) of frame i (ros_peer.make_rgb)
+        left = 160 // 2 - 160 // 8 + (i % 5) * 2
+        cols = m["white_per_column"]
+        inside = sum(cols[left:left + 40])
+        outside = sum(cols) - inside
+        assert outside == 0, (i, cols)
+        # erosion eats the band's edges, not its middle: the centre columns are white top to bottom
+        assert cols[left + 20] == 120 and cols[left + 19] == 120, (i, cols)
+        assert inside >= 0.4 * 40 * 120, (i, inside)
+
+
+def test_private_parameters_override_topics_and_controller_config(ros, tmp_path):
+    def rosparam(*args):
+        subprocess.run(["rosparam", *map(str, args)], env=ros.env, check=True, timeout=20)
+
+    rosparam("set", "/agrinav/odom_topic", "/wheel/odom")
+    rosparam("set", "/agrinav/controller/control/max_speed_mps", 0.05)
+    rosparam("set", "/agrinav/controller/control/cruise_speed_mps", 0.04)
+    # the command line says 0.5 m/s; the parameter server wins
+    node = start_agrinav(ros, "--set", "control.max_speed_mps=0.5")
+    out, rec = tmp_path / "drive.json", tmp_path / "steps.rec"
+    ros.run([ROS_PY, PEER, "drive", "--out", out, "--rec", rec, "--scans", 12, "--camera", "raw"], "peer")
+    info = subprocess.run(["rostopic", "info", "/wheel/odom"], env=ros.env, capture_output=True, text=True,
+                          timeout=20).stdout
+    stop_agrinav(ros, node)
+    assert "/agrinav" in info, info
+    got = json.loads(out.read_text())["cmd_vel"]
+    slow = run_agrinav("ros", "--replay-recording", rec, "--set", "control.max_speed_mps=0.05",
+                       "--set", "control.cruise_speed_mps=0.04").stdout
+    want = [[s["linear_mps"], s["angular_radps"]] for s in map(json.loads, slow.splitlines())]
+    assert contains_run(got, want), f"cmd_vel {got} is not the 0.05 m/s controller's {want}"
+    assert max(v for v, _ in want) > 0.0 and max(v for v, _ in got) <= 0.05
+    # with the command line's 0.5 m/s the same inputs give other commands
+    assert expected_cmds(rec) != want
+
+
+def test_unknown_private_parameter_is_a_clear_error(ros):
+    subprocess.run(["rosparam", "set", "/agrinav/scan_topc", "/x"], env=ros.env, check=True, timeout=20)
+    p = subprocess.run([BIN, "ros", "--duration-s", "5"], env=ros.env, capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and "unknown parameter ~scan_topc" in p.stderr, p.stderr
 
 
 def test_bad_messages_are_counted_not_fatal_and_stale_scan_zeroes_cmd_vel(ros, tmp_path):
