@@ -797,7 +797,7 @@ mod tests {
         let (w, h) = (160, 120);
         // Blinded: near-white with a little noise (chroma < 24 everywhere).
         let white: Vec<u8> = (0..w * h * 3)
-            .map(|i| 250 - ((i as u32).wrapping_mul(2_654_435_761) >> 29) as u8)
+            .map(|i: u32| 250 - (i.wrapping_mul(2_654_435_761) >> 29) as u8)
             .collect();
         let o = run(&Config::default(), w, h, &white);
         assert!(!o.track_found);
