@@ -1,10 +1,12 @@
-//! The co-simulation runner: plant + sensors + the controller's own step function, at the
-//! scenario's period (the paper's 10 samples/s).
+//! The co-simulation runner: plant + sensors ([`PlantRig`]) + the controller's own step function,
+//! at the scenario's period (the paper's 10 samples/s).
 //!
 //! Each step, in this order: the sensors due this step measure the world at the robot's current
 //! pose (LiDAR turn, camera frame; faults of the scenario remove or blind them), the
 //! [`Controller`] — exactly the component the robot runs — takes them with the encoder odometry
-//! and the step time, and its wheel-speed command drives the plant for one period. The record of
+//! and the step time, the [`Recorder`] keeps the step, and the wheel-speed command drives the
+//! plant for one period. The two-FMU path ([`crate::fmu::plant::run_fmus`]) runs the same
+//! `PlantRig` and `Recorder` with an FMI master in between. The record of
 //! a step is the state the controller saw (pose, wheel speeds) with the command it gave, so
 //! sample `k` of the CSV is sample `k` of Fig. 15.
 //!
@@ -12,18 +14,14 @@
 //! the contact is counted, which is all a pass/fail verdict needs.
 
 use crate::metrics::{MetricsAcc, RunSummary, StepRecord, heading_dev_deg, lateral_dev_cm};
-use crate::plant::camera::CameraRenderer;
-use crate::plant::lidar::Lidar;
-use crate::plant::robot::{DiffDrive, Pose2};
+use crate::plant::rig::{Observation, PlantRig};
+use crate::plant::robot::Pose2;
 use crate::plant::world::World;
-use crate::scenario::{FaultKind, Scenario, ScenarioError};
+use crate::scenario::{Scenario, ScenarioError};
 use agrinav_controller::Config;
 use agrinav_controller::config::ConfigError;
-use agrinav_controller::lidar::Scan;
-use agrinav_controller::step::{
-    Controller, Inputs, Mode, Odometry, Outputs, Reason, ScanInput, SensorPose,
-};
-use agrinav_controller::vision::CameraError;
+use agrinav_controller::step::{Controller, Mode, Outputs, Reason};
+use agrinav_controller::vision::{CameraError, CameraModel};
 
 /// Why a run could not start.
 #[derive(Debug, thiserror::Error)]
@@ -167,120 +165,77 @@ pub struct RunOutput {
     pub world: World,
 }
 
-/// A run in progress.
-pub struct Simulation {
+/// What the controller commanded in one period, as the record keeps it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// Forward speed command (m/s).
+    pub v_mps: f64,
+    /// Yaw-rate command (rad/s).
+    pub omega_radps: f64,
+    /// Mode.
+    pub mode: Mode,
+    /// Reason for the mode.
+    pub reason: Reason,
+}
+
+impl Command {
+    /// The record-relevant part of the controller's outputs.
+    pub fn of(out: &Outputs) -> Self {
+        Command {
+            v_mps: out.v_mps,
+            omega_radps: out.omega_radps,
+            mode: out.mode,
+            reason: out.reason,
+        }
+    }
+}
+
+/// The run's record: each period's ground truth with the controller's command, scored by the
+/// metrics, written as CSV and kept for the figures; decides when the run is over. Shared by the
+/// direct path ([`Simulation`]) and the two-FMU path ([`crate::fmu::plant::run_fmus`]).
+pub struct Recorder {
     scenario: Scenario,
-    speed_mps: f64,
-    seed: u64,
-    world: World,
-    drive: DiffDrive,
-    lidar: Option<Lidar>,
-    lidar_pose: SensorPose,
-    camera: Option<CameraRenderer>,
-    controller: Controller,
-    outputs: Outputs,
-    scan: Scan,
     metrics: MetricsAcc,
     csv: String,
     trace: Vec<TracePoint>,
     danger: Vec<DangerCircle>,
     step: u64,
     max_steps: u64,
-    next_scan_s: f64,
-    next_frame_s: f64,
     goal_station_m: f64,
     /// Station of the last projection onto the track (m).
     station_m: f64,
     done: bool,
 }
 
-impl Simulation {
-    /// Sets up a run of `scenario` at `speed_mps` with noise seed `seed`.
-    pub fn new(scenario: &Scenario, speed_mps: f64, seed: u64) -> Result<Self, SimError> {
-        scenario.validate()?;
-        let world = scenario.world()?;
-        let cfg = controller_config(scenario, speed_mps)?;
-        let camera = if scenario.camera.enabled {
-            let model = cfg
-                .vision
-                .camera
-                .model()?
-                .scaled_to(scenario.camera.width_px, scenario.camera.height_px);
-            Some(CameraRenderer::new(
-                model,
-                scenario.camera.noise_sigma,
-                seed,
-            ))
-        } else {
-            None
-        };
-        let controller = Controller::new(cfg)?;
-        let track = &world.track;
-        let st = &scenario.start;
-        let p = track.point_at(st.station_m);
-        let (s, c) = p[2].sin_cos();
-        let pose = Pose2 {
-            x_m: p[0] - s * st.left_offset_m,
-            y_m: p[1] + c * st.left_offset_m,
-            heading_rad: agrinav_controller::math::wrap_angle_rad(
-                p[2] + st.heading_offset_deg.to_radians(),
-            ),
-        };
-        let drive = DiffDrive::new(scenario.robot.clone(), pose, seed).map_err(|e| {
-            ScenarioError::Invalid {
-                field: format!("robot.{}", e.field),
-                reason: e.reason,
-            }
-        })?;
-        let lidar = if scenario.lidar.enabled {
-            Some(
-                Lidar::new(scenario.lidar.clone(), seed).map_err(|e| ScenarioError::Invalid {
-                    field: format!("lidar.{}", e.field),
-                    reason: e.reason,
-                })?,
-            )
-        } else {
-            None
-        };
-        let lp = &scenario.lidar;
-        let goal_station_m = scenario.goal_station_m(track);
+impl Recorder {
+    /// An empty record of a run of `scenario` in `world`.
+    pub fn new(scenario: &Scenario, world: &World) -> Self {
         let max_steps = (scenario.duration_s / scenario.period_s).round().max(1.0) as u64;
         let mut csv = String::with_capacity(120 * (max_steps as usize + 1));
         csv.push_str(StepRecord::CSV_HEADER);
         csv.push('\n');
-        Ok(Simulation {
+        Recorder {
             scenario: scenario.clone(),
-            speed_mps,
-            seed,
-            drive,
-            lidar,
-            lidar_pose: SensorPose {
-                x_m: lp.mount_x_m,
-                y_m: lp.mount_y_m,
-                yaw_rad: lp.mount_yaw_rad,
-            },
-            camera,
-            controller,
-            outputs: Outputs::default(),
-            scan: Scan::default(),
             metrics: MetricsAcc::new(scenario.metrics, scenario.period_s),
             csv,
             trace: Vec::with_capacity(max_steps as usize),
             danger: Vec::new(),
             step: 0,
             max_steps,
-            next_scan_s: 0.0,
-            next_frame_s: 0.0,
-            goal_station_m,
-            station_m: st.station_m,
+            goal_station_m: scenario.goal_station_m(&world.track),
+            station_m: scenario.start.station_m,
             done: false,
-            world,
-        })
+        }
     }
 
-    /// Fraction of the time limit simulated so far (for progress bars).
-    pub fn progress(&self) -> f64 {
-        self.step as f64 / self.max_steps as f64
+    /// Periods recorded so far.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Periods the time limit allows.
+    pub fn max_steps(&self) -> u64 {
+        self.max_steps
     }
 
     /// True once the goal is reached or the time limit is up.
@@ -288,85 +243,25 @@ impl Simulation {
         self.done
     }
 
-    /// The controller's outputs of the last step.
-    pub fn outputs(&self) -> &Outputs {
-        &self.outputs
-    }
-
-    /// The robot's current pose.
-    pub fn pose(&self) -> Pose2 {
-        self.drive.pose()
-    }
-
-    /// Runs one control step; returns false once the run is over.
-    pub fn step(&mut self) -> bool {
-        if self.done {
-            return false;
-        }
+    /// Records one period: what the plant was (`obs`) and what the controller commanded, with
+    /// the obstacles it reported (robot frame: x, y, danger radius). Call [`Recorder::end_step`]
+    /// after the plant has moved.
+    pub fn record(
+        &mut self,
+        world: &World,
+        obs: &Observation,
+        cmd: &Command,
+        obstacles: impl IntoIterator<Item = [f64; 3]>,
+    ) {
         let sc = &self.scenario;
         let period = sc.period_s;
         let t_s = self.step as f64 * period;
-        let t_us = (t_s * 1e6).round() as i64;
-        let pose = self.drive.pose();
-        let eps = 1e-9;
-
-        // LiDAR turn, if one is due.
-        let mut have_scan = false;
-        if let Some(lidar) = self.lidar.as_mut()
-            && t_s + eps >= self.next_scan_s
-        {
-            self.next_scan_s += 1.0 / sc.lidar.rate_hz;
-            if !sc.fault_active(FaultKind::LidarOff, t_s) {
-                lidar.scan(&self.world, pose, t_us, &mut self.scan);
-                if sc.fault_active(FaultKind::LidarBlind, t_s) {
-                    self.scan.ranges_m.fill(f32::INFINITY);
-                    self.scan.intensities.fill(0.0);
-                }
-                have_scan = true;
-            }
-        }
-        // Camera frame, if one is due.
-        let mut have_frame = false;
-        if let Some(cam) = self.camera.as_mut()
-            && t_s + eps >= self.next_frame_s
-        {
-            self.next_frame_s += 1.0 / sc.camera.rate_hz;
-            if !sc.fault_active(FaultKind::CameraOff, t_s) {
-                cam.render(&self.world, pose, sc.lighting_gain(t_s));
-                have_frame = true;
-            }
-        }
-        let odom = self.drive.odometry();
-        let inputs = Inputs {
-            time_us: t_us,
-            scan: have_scan.then(|| ScanInput {
-                scan: self.scan.view(),
-                sensor_pose: Some(self.lidar_pose),
-            }),
-            frame: if have_frame {
-                self.camera.as_ref().map(|c| c.frame_view(t_us))
-            } else {
-                None
-            },
-            odometry: Some(Odometry {
-                v_mps: odom[0],
-                yaw_rate_radps: odom[1],
-            }),
-        };
-        self.controller.step_into(&inputs, &mut self.outputs);
-        let out = &self.outputs;
-
-        // Record what the controller saw and what it commanded.
-        let fp = self.drive.footprint_pose();
-        let r = &sc.robot;
-        let clearance =
-            self.world
-                .clearance([fp.x_m, fp.y_m], fp.heading_rad, r.length_m, r.width_m);
+        let pose = obs.pose;
         // Project near where the robot was: ±(1 m + 2 periods at top speed) of track.
         let top_mps =
             crate::plant::robot::rpm_to_rad_s(sc.robot.max_wheel_rpm) * sc.robot.wheel_radius_m;
         let window = 1.0 + 2.0 * period * top_mps;
-        let proj = self.world.track.project_between(
+        let proj = world.track.project_between(
             [pose.x_m, pose.y_m],
             self.station_m - window,
             self.station_m + window,
@@ -379,23 +274,14 @@ impl Simulation {
             y_m: pose.y_m,
             heading_rad: pose.heading_rad,
             proj,
-            wheel_rpm: self.drive.wheel_rpm(),
-            cmd_v_mps: out.v_mps,
-            cmd_omega_rad_s: out.omega_radps,
-            mode: mode_label(out.mode),
-            reason: reason_label(out.reason),
-            tracking: out.mode == Mode::Track,
-            clearance_m: clearance.min_m,
-            lidar_min_m: if have_scan {
-                let view = self.scan.view();
-                self.scan
-                    .ranges_m
-                    .iter()
-                    .filter(|r| view.is_valid_range(**r))
-                    .fold(f64::INFINITY, |m, r| m.min(*r as f64))
-            } else {
-                f64::INFINITY
-            },
+            wheel_rpm: obs.wheel_rpm,
+            cmd_v_mps: cmd.v_mps,
+            cmd_omega_rad_s: cmd.omega_radps,
+            mode: mode_label(cmd.mode),
+            reason: reason_label(cmd.reason),
+            tracking: cmd.mode == Mode::Track,
+            clearance_m: obs.clearance_m,
+            lidar_min_m: obs.lidar_min_m,
         };
         self.metrics.push(&rec);
         rec.write_csv(&mut self.csv);
@@ -412,13 +298,10 @@ impl Simulation {
         let per_second = (1.0 / period).round().max(1.0) as u64;
         if self.step.is_multiple_of(per_second) && self.danger.len() < 4096 {
             let (s, c) = pose.heading_rad.sin_cos();
-            for o in &out.obstacles {
+            for [x, y, r] in obstacles {
                 self.danger.push(DangerCircle {
-                    center: [
-                        pose.x_m + c * o.x_m - s * o.y_m,
-                        pose.y_m + s * o.x_m + c * o.y_m,
-                    ],
-                    radius_m: o.danger_radius_m,
+                    center: [pose.x_m + c * x - s * y, pose.y_m + s * x + c * y],
+                    radius_m: r,
                 });
             }
         }
@@ -427,24 +310,23 @@ impl Simulation {
             self.metrics.reached_goal(t_s);
             self.done = true;
         }
+    }
 
-        // The plant follows the command for one period.
-        self.drive
-            .step([out.wheel_left_radps, out.wheel_right_radps], period);
+    /// Closes the period recorded last (the plant has moved); ends the run at the time limit.
+    pub fn end_step(&mut self) {
         self.step += 1;
         if self.step >= self.max_steps {
             self.done = true;
         }
-        !self.done
     }
 
     /// Ends the run and returns its results.
-    pub fn finish(self) -> RunOutput {
+    pub fn finish(self, speed_mps: f64, seed: u64, world: World) -> RunOutput {
         let sim_time_s = self.step as f64 * self.scenario.period_s;
         let summary = self.metrics.finish(
             &self.scenario.name,
-            self.speed_mps,
-            self.seed,
+            speed_mps,
+            seed,
             sim_time_s,
             &self.scenario.criteria,
         );
@@ -453,8 +335,106 @@ impl Simulation {
             csv: self.csv,
             trace: self.trace,
             danger: self.danger,
-            world: self.world,
+            world,
         }
+    }
+}
+
+/// The camera geometry the plant renders with: the controller's calibrated camera of
+/// `scenario` (the renderer and the controller share one camera model), `None` without camera.
+pub fn plant_camera_model(
+    scenario: &Scenario,
+    speed_mps: f64,
+) -> Result<Option<CameraModel>, SimError> {
+    if !scenario.camera.enabled {
+        return Ok(None);
+    }
+    let cfg = controller_config(scenario, speed_mps)?;
+    Ok(Some(cfg.vision.camera.model()?))
+}
+
+/// A run in progress: the plant and sensors ([`PlantRig`]), the controller's step between its
+/// measurements and its motion, and the [`Recorder`].
+pub struct Simulation {
+    speed_mps: f64,
+    seed: u64,
+    rig: PlantRig,
+    controller: Controller,
+    outputs: Outputs,
+    recorder: Recorder,
+}
+
+impl Simulation {
+    /// Sets up a run of `scenario` at `speed_mps` with noise seed `seed`.
+    pub fn new(scenario: &Scenario, speed_mps: f64, seed: u64) -> Result<Self, SimError> {
+        scenario.validate()?;
+        let cfg = controller_config(scenario, speed_mps)?;
+        let camera = if scenario.camera.enabled {
+            Some(cfg.vision.camera.model()?)
+        } else {
+            None
+        };
+        let rig = PlantRig::new(scenario, camera, seed)?;
+        let controller = Controller::new(cfg)?;
+        let recorder = Recorder::new(scenario, rig.world());
+        Ok(Simulation {
+            speed_mps,
+            seed,
+            rig,
+            controller,
+            outputs: Outputs::default(),
+            recorder,
+        })
+    }
+
+    /// Fraction of the time limit simulated so far (for progress bars).
+    pub fn progress(&self) -> f64 {
+        self.recorder.steps() as f64 / self.recorder.max_steps() as f64
+    }
+
+    /// True once the goal is reached or the time limit is up.
+    pub fn is_done(&self) -> bool {
+        self.recorder.is_done()
+    }
+
+    /// The controller's outputs of the last step.
+    pub fn outputs(&self) -> &Outputs {
+        &self.outputs
+    }
+
+    /// The robot's current pose.
+    pub fn pose(&self) -> Pose2 {
+        self.rig.pose()
+    }
+
+    /// Runs one control step; returns false once the run is over.
+    pub fn step(&mut self) -> bool {
+        if self.recorder.is_done() {
+            return false;
+        }
+        self.rig.sense();
+        self.controller
+            .step_into(&self.rig.inputs(), &mut self.outputs);
+        let out = &self.outputs;
+        self.recorder.record(
+            self.rig.world(),
+            &self.rig.observe(),
+            &Command::of(out),
+            out.obstacles
+                .iter()
+                .map(|o| [o.x_m, o.y_m, o.danger_radius_m]),
+        );
+        // The plant follows the command for one period.
+        self.rig
+            .advance([out.wheel_left_radps, out.wheel_right_radps]);
+        self.recorder.end_step();
+        !self.recorder.is_done()
+    }
+
+    /// Ends the run and returns its results.
+    pub fn finish(self) -> RunOutput {
+        let world = self.rig.world().clone();
+        self.recorder.finish(self.speed_mps, self.seed, world)
     }
 }
 
@@ -508,6 +488,7 @@ mod tests {
     /// controller share one camera geometry.
     #[test]
     fn vision_reads_back_the_true_offset_and_angle() {
+        use crate::plant::camera::CameraRenderer;
         use agrinav_controller::pipeline::vision::VisionPipeline;
         let sc = straight(&["obstacles=[]"]);
         let cfg = controller_config(&sc, 0.25).unwrap();

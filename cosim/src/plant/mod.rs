@@ -3,6 +3,7 @@
 
 pub mod camera;
 pub mod lidar;
+pub mod rig;
 pub mod robot;
 pub mod track;
 pub mod world;
