@@ -5,7 +5,7 @@
 //! pose (LiDAR turn, camera frame; faults of the scenario remove or blind them), the
 //! [`Controller`] — exactly the component the robot runs — takes them with the encoder odometry
 //! and the step time, the [`Recorder`] keeps the step, and the wheel-speed command drives the
-//! plant for one period. The two-FMU path ([`crate::fmu::plant::run_fmus`]) runs the same
+//! plant for one period. The two-FMU path ([`crate::master::run_sim::run_fmus`]) runs the same
 //! `PlantRig` and `Recorder` with an FMI master in between. The record of
 //! a step is the state the controller saw (pose, wheel speeds) with the command it gave, so
 //! sample `k` of the CSV is sample `k` of Fig. 15.
@@ -192,7 +192,7 @@ impl Command {
 
 /// The run's record: each period's ground truth with the controller's command, scored by the
 /// metrics, written as CSV and kept for the figures; decides when the run is over. Shared by the
-/// direct path ([`Simulation`]) and the two-FMU path ([`crate::fmu::plant::run_fmus`]).
+/// direct path ([`Simulation`]) and the two-FMU path ([`crate::master::run_sim::run_fmus`]).
 pub struct Recorder {
     scenario: Scenario,
     metrics: MetricsAcc,

@@ -1,7 +1,9 @@
-//! `agrinav fmu`: package the controller as an FMI 2.0 / 3.0 Co-Simulation FMU (`build`), and
-//! run a co-simulation system of FMUs with agrinav's own master (`run`).
+//! `agrinav fmu`: package the controller (or, with `--plant`, the co-simulation plant) as an FMI
+//! 2.0 / 3.0 Co-Simulation FMU (`build`), and run a co-simulation system of FMUs with agrinav's
+//! own master (`run`).
 
 use agrinav_cosim::fmu::controller::{Layout, fmu_archive};
+use agrinav_cosim::fmu::plant;
 use agrinav_cosim::fmu::ports::FmiVersion;
 use agrinav_cosim::master::System;
 use anyhow::{Context, Result, bail};
@@ -16,7 +18,8 @@ pub struct FmuArgs {
 
 #[derive(clap::Subcommand)]
 enum FmuCommand {
-    /// Package the controller as an FMU (zip with modelDescription.xml and the shared library).
+    /// Package the controller (or `--plant`: the plant) as an FMU (zip with
+    /// modelDescription.xml and the shared library).
     Build(BuildArgs),
     /// Run a co-simulation system file (TOML) with agrinav's FMI master.
     Run(RunArgs),
@@ -27,17 +30,23 @@ struct BuildArgs {
     /// FMI version: 2 (binaries/linux64, scalars) or 3 (binaries/x86_64-linux, arrays + Binary).
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(2..=3))]
     fmi: u8,
-    /// Beams per scan (the number of `scan.range` inputs).
-    #[arg(long, default_value_t = 720)]
-    beams: usize,
+    /// Package the co-simulation plant (robot, world, LiDAR and camera; scenario chosen by the
+    /// `scenario` parameter) instead of the controller: `agrinav_plant.fmu`.
+    #[arg(long)]
+    plant: bool,
+    /// Beams per scan (the number of `scan.range` ports; default 720 for the controller, 3200
+    /// for the plant, the RPLIDAR S2 scenarios' `lidar.beams_per_turn`).
+    #[arg(long)]
+    beams: Option<usize>,
     /// Obstacles reported in the outputs (K).
     #[arg(long, default_value_t = 8)]
     obstacles: usize,
-    /// Output file.
-    #[arg(long, default_value = "agrinav.fmu")]
-    out: PathBuf,
-    /// The `libagrinav.so` to package (default: next to this executable, built with
-    /// `cargo build -p agrinav-fmu` if it is missing there).
+    /// Output file (default `agrinav.fmu`, with `--plant` `agrinav_plant.fmu`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The `libagrinav.so` (`libagrinav_plant.so`) to package (default: next to this
+    /// executable, built with `cargo build -p agrinav-fmu` (`-p agrinav-fmu-plant`) if it is
+    /// missing there).
     #[arg(long)]
     lib: Option<PathBuf>,
 }
@@ -59,12 +68,13 @@ pub fn run(a: FmuArgs) -> Result<std::process::ExitCode> {
     }
 }
 
-/// Finds the FMU library: next to the running executable (`cargo build --workspace` puts
-/// `libagrinav.so` beside `agrinav`), else builds it there with cargo from this source tree.
-fn locate_library() -> Result<PathBuf> {
+/// Finds an FMU library (`file`, from cargo package `package`): next to the running executable
+/// (`cargo build --workspace` puts it beside `agrinav`), else builds it there with cargo from
+/// this source tree.
+fn locate_library(file: &str, package: &str) -> Result<PathBuf> {
     let exe = std::env::current_exe().context("locating the agrinav executable")?;
     let dir = exe.parent().context("executable has no directory")?;
-    let lib = dir.join("libagrinav.so");
+    let lib = dir.join(file);
     if lib.is_file() {
         return Ok(lib);
     }
@@ -86,7 +96,7 @@ fn locate_library() -> Result<PathBuf> {
                 "build",
                 "--quiet",
                 "-p",
-                "agrinav-fmu",
+                package,
                 "--profile",
                 profile_arg,
                 "--target-dir",
@@ -97,11 +107,45 @@ fn locate_library() -> Result<PathBuf> {
             .context("running cargo to build the FMU library")?;
     if !status.success() || !lib.is_file() {
         bail!(
-            "cargo build -p agrinav-fmu did not produce {}",
+            "cargo build -p {package} did not produce {}",
             lib.display()
         );
     }
     Ok(lib)
+}
+
+/// Which model an FMU holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum FmuKind {
+    /// The controller (`agrinav.fmu`).
+    Controller,
+    /// The co-simulation plant (`agrinav_plant.fmu`).
+    Plant,
+}
+
+/// Packages one FMU to `out` (library located as [`locate_library`] does unless `lib` is
+/// given); returns the archive size and the library used.
+pub(crate) fn write_fmu(
+    kind: FmuKind,
+    version: FmiVersion,
+    beams: usize,
+    obstacles: usize,
+    out: &Path,
+    lib: Option<PathBuf>,
+) -> Result<(usize, PathBuf)> {
+    let lib_path = match (lib, kind) {
+        (Some(p), _) => p,
+        (None, FmuKind::Controller) => locate_library("libagrinav.so", "agrinav-fmu")?,
+        (None, FmuKind::Plant) => locate_library("libagrinav_plant.so", "agrinav-fmu-plant")?,
+    };
+    let library =
+        std::fs::read(&lib_path).with_context(|| format!("reading {}", lib_path.display()))?;
+    let bytes = match kind {
+        FmuKind::Controller => fmu_archive(version, &Layout { beams, obstacles }, &library)?,
+        FmuKind::Plant => plant::fmu_archive(version, &plant::Layout { beams }, &library)?,
+    };
+    std::fs::write(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
+    Ok((bytes.len(), lib_path))
 }
 
 fn build(b: BuildArgs) -> Result<std::process::ExitCode> {
@@ -110,25 +154,23 @@ fn build(b: BuildArgs) -> Result<std::process::ExitCode> {
     } else {
         FmiVersion::Fmi2
     };
-    let layout = Layout {
-        beams: b.beams,
-        obstacles: b.obstacles,
+    let (kind, default_beams, default_out) = if b.plant {
+        (FmuKind::Plant, plant::Layout::default().beams, "agrinav_plant.fmu")
+    } else {
+        (FmuKind::Controller, Layout::default().beams, "agrinav.fmu")
     };
-    let lib_path = match b.lib {
-        Some(p) => p,
-        None => locate_library()?,
+    let beams = b.beams.unwrap_or(default_beams);
+    let out = b.out.unwrap_or_else(|| PathBuf::from(default_out));
+    let (size, lib_path) = write_fmu(kind, version, beams, b.obstacles, &out, b.lib)?;
+    let what = if b.plant {
+        format!("plant, {beams} beams")
+    } else {
+        format!("{beams} beams, {} obstacles", b.obstacles)
     };
-    let library =
-        std::fs::read(&lib_path).with_context(|| format!("reading {}", lib_path.display()))?;
-    let bytes = fmu_archive(version, &layout, &library)?;
-    std::fs::write(&b.out, &bytes).with_context(|| format!("writing {}", b.out.display()))?;
     eprintln!(
-        "wrote {} (FMI {}, {} beams, {} obstacles, {} bytes, library {})",
-        b.out.display(),
+        "wrote {} (FMI {}, {what}, {size} bytes, library {})",
+        out.display(),
         version.as_str(),
-        layout.beams,
-        layout.obstacles,
-        bytes.len(),
         lib_path.display()
     );
     Ok(std::process::ExitCode::SUCCESS)

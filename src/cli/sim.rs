@@ -44,6 +44,55 @@ pub struct SimArgs {
     /// Print a built-in scenario's TOML (a start for your own) and exit.
     #[arg(long, value_name = "NAME")]
     print: Option<String>,
+    /// Run each scenario as two FMUs wired by agrinav's FMI master: the plant FMU and the
+    /// controller FMU (FMI 2 by default, `--fmu 3` for FMI 3), packaged into `<out>/fmu/`.
+    /// Results are the same as the direct path's.
+    #[arg(long, value_name = "FMI", num_args = 0..=1, default_missing_value = "2",
+          value_parser = clap::value_parser!(u8).range(2..=3))]
+    fmu: Option<u8>,
+}
+
+/// Runs one scenario at one speed, directly or as two FMUs packaged into `out/fmu`.
+fn run_one(
+    sc: &Scenario,
+    speed: f64,
+    fmi: Option<u8>,
+    out: &Path,
+    progress: impl FnMut(f64),
+) -> Result<sim::RunOutput> {
+    let Some(fmi) = fmi else {
+        return Ok(sim::run(sc, speed, sc.seed, progress)?);
+    };
+    use super::fmu::{FmuKind, write_fmu};
+    use agrinav_cosim::fmu::{controller::MAX_OBSTACLES, ports::FmiVersion};
+    let version = if fmi == 3 {
+        FmiVersion::Fmi3
+    } else {
+        FmiVersion::Fmi2
+    };
+    let beams = sc.lidar.beams_per_turn as usize;
+    let dir = out.join("fmu");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let plant = dir.join(format!("agrinav_plant_fmi{fmi}_b{beams}.fmu"));
+    let controller = dir.join(format!("agrinav_fmi{fmi}_b{beams}.fmu"));
+    write_fmu(FmuKind::Plant, version, beams, 0, &plant, None)?;
+    // Every obstacle the controller reports reaches the record (the danger circles).
+    write_fmu(
+        FmuKind::Controller,
+        version,
+        beams,
+        MAX_OBSTACLES,
+        &controller,
+        None,
+    )?;
+    Ok(agrinav_cosim::master::run_sim::run_fmus(
+        sc,
+        speed,
+        sc.seed,
+        &plant,
+        &controller,
+        progress,
+    )?)
 }
 
 fn load(arg: &str, overrides: &[String]) -> Result<Scenario> {
@@ -111,7 +160,7 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
             let label = format!("{} @ {speed} m/s", sc.name);
             let mut last_pct = u32::MAX;
             let t0 = std::time::Instant::now();
-            let out = sim::run(sc, speed, sc.seed, |p| {
+            let out = run_one(sc, speed, a.fmu, &a.out, |p| {
                 let pct = (p * 100.0) as u32;
                 if tty && pct != last_pct {
                     last_pct = pct;

@@ -860,7 +860,7 @@ impl Model for ControllerModel {
         w.bytes(&out);
     }
 
-    fn restore_state(&mut self, r: &mut ByteReader<'_>, values: &Values) -> Result<(), ModelError> {
+    fn restore_state(&mut self, r: &mut ByteReader<'_>, values: &mut Values) -> Result<(), ModelError> {
         let bad = |e: serde_json::Error| ModelError::Parameter(format!("FMU state: {e}"));
         let state: ControllerState = serde_json::from_slice(r.bytes()?).map_err(bad)?;
         let out: Outputs = serde_json::from_slice(r.bytes()?).map_err(bad)?;

@@ -720,7 +720,7 @@ impl<M: Model> Instance<M> {
         let mut model = M::new(self.version, &self.layout, &self.ports, &values)
             .map_err(|source| ShellError::Model { func, source })?;
         model
-            .restore_state(&mut r, &values)
+            .restore_state(&mut r, &mut values)
             .map_err(|source| ShellError::Model { func, source })?;
         self.phase = phase;
         self.time_s = time_s;

@@ -16,6 +16,7 @@ pub mod instance;
 pub mod model;
 pub mod model_description;
 pub mod package;
+pub mod plant;
 pub mod ports;
 pub mod values;
 

@@ -66,8 +66,14 @@ pub trait Model: Sized + Send + 'static {
     /// Appends the model's internal state (not the port values; the shell saves those).
     fn save_state(&self, w: &mut ByteWriter);
 
-    /// Restores what [`Model::save_state`] wrote, reading only its own bytes.
-    fn restore_state(&mut self, r: &mut ByteReader<'_>, values: &Values) -> Result<(), ModelError>;
+    /// Restores what [`Model::save_state`] wrote, reading only its own bytes. `values` are the
+    /// restored port values; the model may rewrite outputs that point into itself (OSMP
+    /// addresses of buffers the restored model owns).
+    fn restore_state(
+        &mut self,
+        r: &mut ByteReader<'_>,
+        values: &mut Values,
+    ) -> Result<(), ModelError>;
 }
 
 /// The instantiation token (FMI 2 `guid`) of `layout`: model, version, layout, fingerprint.

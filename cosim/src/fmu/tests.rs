@@ -142,7 +142,7 @@ impl Model for Gain {
         w.f64(self.k);
     }
 
-    fn restore_state(&mut self, r: &mut ByteReader<'_>, _v: &Values) -> Result<(), ModelError> {
+    fn restore_state(&mut self, r: &mut ByteReader<'_>, _v: &mut Values) -> Result<(), ModelError> {
         self.x = r.f64()?;
         self.n = r.i32()?;
         self.k = r.f64()?;

@@ -6,14 +6,16 @@
 //! - [`import`]: loads the shared library (libloading), checks the platform folder and all API
 //!   symbols, instantiates with a logger callback, gets/sets values, steps.
 //! - [`system`]: the system file (TOML), connections by name, fixed-step run, recording.
+//! - [`run_sim`]: a scenario as the plant FMU + the controller FMU (`agrinav sim --fmu`).
 
 pub mod archive;
 pub mod description;
 pub mod import;
+pub mod run_sim;
 pub mod system;
 
 pub use import::{Slave, Value};
-pub use system::{Recording, System, SystemFile};
+pub use system::{Coupling, Recording, System, SystemFile};
 
 /// Why a co-simulation could not be loaded or run.
 #[derive(Debug, thiserror::Error)]

@@ -1,11 +1,16 @@
 //! A co-simulation system: FMUs, start values and connections from a small TOML file, run at a
-//! fixed communication step with Jacobi coupling (every connection is read from the sources,
-//! then written to the targets, then every FMU steps), recording chosen outputs each step.
-//! Deterministic: FMUs step in file order, connections propagate in file order.
+//! fixed communication step, recording chosen outputs each step. Coupling `jacobi` (the
+//! default): every connection is read from the sources, then written to the targets, then every
+//! FMU steps. Coupling `gauss-seidel`: FMUs step in file order, each right after the connections
+//! into it are propagated, so a later FMU sees an earlier one's outputs of the same step (a
+//! controller listed before its plant drives the plant with the command it just computed, as
+//! `agrinav sim` does). Deterministic: FMUs step in file order, connections propagate in file
+//! order.
 //!
 //! ```toml
 //! step_s = 0.1
 //! stop_s = 10.0
+//! coupling = "jacobi"         # or "gauss-seidel"
 //! [[fmu]]
 //! name = "plant"
 //! path = "plant.fmu"          # relative to the system file
@@ -39,6 +44,9 @@ pub struct SystemFile {
     /// Start time (s).
     #[serde(default)]
     pub start_s: f64,
+    /// How outputs reach inputs within a step.
+    #[serde(default)]
+    pub coupling: Coupling,
     /// FMUs, stepped in this order.
     pub fmu: Vec<FmuEntry>,
     /// Connections.
@@ -47,6 +55,17 @@ pub struct SystemFile {
     /// What to record.
     #[serde(default)]
     pub record: Record,
+}
+
+/// The master algorithm.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Coupling {
+    /// Exchange every connection, then step every FMU.
+    #[default]
+    Jacobi,
+    /// Step FMUs in file order, each after the connections into it are exchanged.
+    GaussSeidel,
 }
 
 /// One FMU of the system.
@@ -291,13 +310,77 @@ impl System {
         &self.slaves
     }
 
-    fn propagate(&mut self) -> Result<(), MasterError> {
+    /// The loaded FMU named `name` (to read or set its variables between steps).
+    pub fn slave_mut(&mut self, name: &str) -> Result<&mut Slave, MasterError> {
+        self.slaves
+            .iter_mut()
+            .find(|s| s.name == name)
+            .ok_or_else(|| MasterError::System(format!("no FMU named `{name}`")))
+    }
+
+    /// Propagates the connections into FMU `to` (every FMU when `None`).
+    fn propagate_into(&mut self, to: Option<usize>) -> Result<(), MasterError> {
         let mut values = Vec::with_capacity(self.links.len());
         for l in &self.links {
-            values.push(self.slaves[l.from.0].get(&l.from.1)?);
+            if to.is_none_or(|t| t == l.to.0) {
+                values.push(self.slaves[l.from.0].get(&l.from.1)?);
+            }
         }
-        for (l, v) in self.links.iter().zip(values) {
+        let targets = self
+            .links
+            .iter()
+            .filter(|l| to.is_none_or(|t| t == l.to.0));
+        for (l, v) in targets.zip(values) {
             self.slaves[l.to.0].set(&l.to.1, &v)?;
+        }
+        Ok(())
+    }
+
+    fn propagate(&mut self) -> Result<(), MasterError> {
+        self.propagate_into(None)
+    }
+
+    /// Sets the start values, initialises every FMU and exchanges the initial outputs.
+    pub fn initialize(&mut self) -> Result<(), MasterError> {
+        let (t0, t1) = (self.file.start_s, self.file.stop_s);
+        for (slave, entry) in self.slaves.iter_mut().zip(&self.file.fmu) {
+            for (name, val) in &entry.start {
+                let var = slave.variable(name)?;
+                let value = toml_to_value(&var, val)?;
+                slave.set(&var, &value)?;
+            }
+            slave.enter_initialization(t0, t1)?;
+        }
+        self.propagate()?;
+        for s in &mut self.slaves {
+            s.exit_initialization()?;
+        }
+        Ok(())
+    }
+
+    /// One communication step from `t_s` to `t_s + h_s` with the file's coupling.
+    pub fn step(&mut self, t_s: f64, h_s: f64) -> Result<(), MasterError> {
+        match self.file.coupling {
+            Coupling::Jacobi => {
+                self.propagate()?;
+                for s in &mut self.slaves {
+                    s.do_step(t_s, h_s)?;
+                }
+            }
+            Coupling::GaussSeidel => {
+                for i in 0..self.slaves.len() {
+                    self.propagate_into(Some(i))?;
+                    self.slaves[i].do_step(t_s, h_s)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Terminates every FMU.
+    pub fn terminate(&mut self) -> Result<(), MasterError> {
+        for s in &mut self.slaves {
+            s.terminate()?;
         }
         Ok(())
     }
@@ -330,32 +413,15 @@ impl System {
                     .extend((0..v.len).map(|k| format!("{base}[{k}]")));
             }
         }
-        for (slave, entry) in self.slaves.iter_mut().zip(&self.file.fmu) {
-            for (name, val) in &entry.start {
-                let var = slave.variable(name)?;
-                let value = toml_to_value(&var, val)?;
-                slave.set(&var, &value)?;
-            }
-            slave.enter_initialization(t0, t1)?;
-        }
-        self.propagate()?;
-        for s in &mut self.slaves {
-            s.exit_initialization()?;
-        }
+        self.initialize()?;
         self.sample(&mut rec, t0)?;
         // Bounded: the number of steps is fixed up front (t = t0 + k*h, no accumulation).
         let n_steps = ((t1 - t0) / h + 1e-9).floor() as u64;
         for k in 0..n_steps {
-            let t = t0 + k as f64 * h;
-            self.propagate()?;
-            for s in &mut self.slaves {
-                s.do_step(t, h)?;
-            }
+            self.step(t0 + k as f64 * h, h)?;
             self.sample(&mut rec, t0 + (k + 1) as f64 * h)?;
         }
-        for s in &mut self.slaves {
-            s.terminate()?;
-        }
+        self.terminate()?;
         Ok(rec)
     }
 }
