@@ -207,10 +207,15 @@ pub struct Recorder {
     done: bool,
 }
 
+/// Periods the time limit of `scenario` allows.
+pub fn max_steps(scenario: &Scenario) -> u64 {
+    (scenario.duration_s / scenario.period_s).round().max(1.0) as u64
+}
+
 impl Recorder {
     /// An empty record of a run of `scenario` in `world`.
     pub fn new(scenario: &Scenario, world: &World) -> Self {
-        let max_steps = (scenario.duration_s / scenario.period_s).round().max(1.0) as u64;
+        let max_steps = max_steps(scenario);
         let mut csv = String::with_capacity(120 * (max_steps as usize + 1));
         csv.push_str(StepRecord::CSV_HEADER);
         csv.push('\n');

@@ -64,6 +64,7 @@ fn run_one(
         return Ok(sim::run(sc, speed, sc.seed, progress)?);
     };
     use super::fmu::{FmuKind, write_fmu};
+    use agrinav_cosim::master::run_sim;
     use agrinav_cosim::fmu::{controller::MAX_OBSTACLES, ports::FmiVersion};
     let version = if fmi == 3 {
         FmiVersion::Fmi3
@@ -85,7 +86,14 @@ fn run_one(
         &controller,
         None,
     )?;
-    Ok(agrinav_cosim::master::run_sim::run_fmus(
+    // The system as a file next to the FMUs, for `agrinav fmu run` or another master.
+    let mut system = run_sim::two_fmu_system(sc, speed, sc.seed, &plant, &controller)?;
+    for f in &mut system.fmu {
+        f.path = f.path.file_name().map(PathBuf::from).unwrap_or_default();
+    }
+    let sys_path = dir.join(format!("{}_{speed:.2}mps.system.toml", sc.name));
+    write(&sys_path, toml::to_string(&system)?.as_bytes())?;
+    Ok(run_sim::run_fmus(
         sc,
         speed,
         sc.seed,

@@ -142,17 +142,17 @@ impl ControllerVars {
     }
 }
 
-/// Runs `scenario` at `speed_mps` with `seed` as two FMUs: `plant_fmu` (built for the
-/// scenario's beam count) and `controller_fmu` (the same beam count), calling `progress` with
-/// the fraction done after every step. Returns the same [`RunOutput`] as [`crate::sim::run`].
-pub fn run_fmus(
+/// The two-FMU system of a run of `scenario` at `speed_mps` with `seed`: the controller FMU
+/// (first: Gauss-Seidel) configured with the run's controller configuration and the scenario's
+/// LiDAR mount and range limits, the plant FMU with the scenario's TOML and the seed, wired by
+/// name both ways. `agrinav fmu run` and other masters (libcosim) can run the same system.
+pub fn two_fmu_system(
     scenario: &Scenario,
     speed_mps: f64,
     seed: u64,
     plant_fmu: &Path,
     controller_fmu: &Path,
-    mut progress: impl FnMut(f64),
-) -> Result<RunOutput, FmuSimError> {
+) -> Result<SystemFile, FmuSimError> {
     scenario.validate()?;
     let cfg = controller_config(scenario, speed_mps)?;
     let cfg_toml = toml::to_string(&cfg)
@@ -162,9 +162,8 @@ pub fn run_fmus(
             "seed {seed} does not fit the plant FMU's Integer `seed` (0..=2147483647)"
         ))
     })?;
-    let world = scenario.world()?;
-    let mut recorder = Recorder::new(scenario, &world);
     let period = scenario.period_s;
+    let max_steps = crate::sim::max_steps(scenario) as f64;
     let lp = &scenario.lidar;
     let f = toml::Value::Float;
     let controller_start: BTreeMap<String, toml::Value> = [
@@ -194,7 +193,7 @@ pub fn run_fmus(
     };
     let file = SystemFile {
         step_s: period,
-        stop_s: recorder.max_steps() as f64 * period,
+        stop_s: max_steps * period,
         start_s: 0.0,
         coupling: Coupling::GaussSeidel,
         fmu: vec![
@@ -215,10 +214,39 @@ pub fn run_fmus(
             conn("plant.*", "controller.*"),
             conn("controller.*", "plant.*"),
         ],
+        // What `agrinav fmu run` records of this system.
         record: Record {
-            signals: vec!["plant.truth.step".into()],
+            signals: [
+                "plant.truth.x",
+                "plant.truth.y",
+                "plant.truth.heading",
+                "plant.truth.clearance",
+                "controller.v",
+                "controller.omega",
+                "controller.mode",
+            ]
+            .map(String::from)
+            .to_vec(),
         },
     };
+    Ok(file)
+}
+
+/// Runs `scenario` at `speed_mps` with `seed` as two FMUs: `plant_fmu` (built for the
+/// scenario's beam count) and `controller_fmu` (the same beam count), calling `progress` with
+/// the fraction done after every step. Returns the same [`RunOutput`] as [`crate::sim::run`].
+pub fn run_fmus(
+    scenario: &Scenario,
+    speed_mps: f64,
+    seed: u64,
+    plant_fmu: &Path,
+    controller_fmu: &Path,
+    mut progress: impl FnMut(f64),
+) -> Result<RunOutput, FmuSimError> {
+    let file = two_fmu_system(scenario, speed_mps, seed, plant_fmu, controller_fmu)?;
+    let world = scenario.world()?;
+    let mut recorder = Recorder::new(scenario, &world);
+    let period = scenario.period_s;
     let mut system = System::load(file, Path::new("."))?;
     let truth_names = [
         "truth.x",

@@ -29,12 +29,12 @@
 use super::MasterError;
 use super::description::{VarType, Variable};
 use super::import::{Slave, Value};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The system file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SystemFile {
     /// Communication step (s).
@@ -58,7 +58,7 @@ pub struct SystemFile {
 }
 
 /// The master algorithm.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Coupling {
     /// Exchange every connection, then step every FMU.
@@ -69,7 +69,7 @@ pub enum Coupling {
 }
 
 /// One FMU of the system.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FmuEntry {
     /// Instance name (used in connection names).
@@ -82,7 +82,7 @@ pub struct FmuEntry {
 }
 
 /// One connection `from` (an output) to `to` (an input); `a.*` -> `b.*` connects by name.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Connection {
     /// `instance.variable` of an output.
@@ -92,7 +92,7 @@ pub struct Connection {
 }
 
 /// Recording choice.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Record {
     /// `instance.variable` names; empty records every output.
