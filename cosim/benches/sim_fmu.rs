@@ -75,13 +75,18 @@ fn main() {
         sim_s = d.summary.time_s;
         csvs = [d.csv, f.csv];
     }
-    println!("simulated {sim_s:.1} s per run; same CSV: {}", csvs[0] == csvs[1]);
+    println!(
+        "simulated {sim_s:.1} s per run; same CSV: {}",
+        csvs[0] == csvs[1]
+    );
     for (label, w) in ["direct sim::run", "two FMUs, master"].iter().zip(&walls) {
         let best = w.iter().copied().fold(f64::INFINITY, f64::min);
         println!(
             "{label:<18} best wall {best:.3} s  real-time factor {:.1}  (runs: {:?})",
             sim_s / best,
-            w.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>()
+            w.iter()
+                .map(|x| (x * 1000.0).round() / 1000.0)
+                .collect::<Vec<_>>()
         );
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -106,10 +106,7 @@ fn locate_library(file: &str, package: &str) -> Result<PathBuf> {
             .status()
             .context("running cargo to build the FMU library")?;
     if !status.success() || !lib.is_file() {
-        bail!(
-            "cargo build -p {package} did not produce {}",
-            lib.display()
-        );
+        bail!("cargo build -p {package} did not produce {}", lib.display());
     }
     Ok(lib)
 }
@@ -155,7 +152,11 @@ fn build(b: BuildArgs) -> Result<std::process::ExitCode> {
         FmiVersion::Fmi2
     };
     let (kind, default_beams, default_out) = if b.plant {
-        (FmuKind::Plant, plant::Layout::default().beams, "agrinav_plant.fmu")
+        (
+            FmuKind::Plant,
+            plant::Layout::default().beams,
+            "agrinav_plant.fmu",
+        )
     } else {
         (FmuKind::Controller, Layout::default().beams, "agrinav.fmu")
     };

@@ -64,8 +64,8 @@ fn run_one(
         return Ok(sim::run(sc, speed, sc.seed, progress)?);
     };
     use super::fmu::{FmuKind, write_fmu};
-    use agrinav_cosim::master::run_sim;
     use agrinav_cosim::fmu::{controller::MAX_OBSTACLES, ports::FmiVersion};
+    use agrinav_cosim::master::run_sim;
     let version = if fmi == 3 {
         FmiVersion::Fmi3
     } else {

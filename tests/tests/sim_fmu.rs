@@ -19,7 +19,12 @@ fn sim(out: &Path, extra: &[&str]) -> std::process::Output {
         .arg("--out")
         .arg(out)
         .args(["--speed", "0.5"])
-        .args(["--set", "camera.width_px=160", "--set", "camera.height_px=120"])
+        .args([
+            "--set",
+            "camera.width_px=160",
+            "--set",
+            "camera.height_px=120",
+        ])
         .args(["--set", "track.points=[[0.0,0.0],[5.8,0.0]]"])
         .args(extra);
     let o = cmd.output().expect("run agrinav sim");
@@ -44,20 +49,27 @@ fn two_fmus_give_the_same_csv_and_summary_as_the_direct_path() {
     // The run is a real one: it avoided the tubes and reached the goal.
     assert_eq!(run["completed"], true, "{run:#}");
     assert_eq!(run["collided"], false, "{run:#}");
-    assert!(run["mode_time_s"]["avoid"].as_f64().unwrap_or(0.0) > 0.0, "{run:#}");
+    assert!(
+        run["mode_time_s"]["avoid"].as_f64().unwrap_or(0.0) > 0.0,
+        "{run:#}"
+    );
     let rows = String::from_utf8_lossy(&want_csv).lines().count();
     assert!(rows > 50, "only {rows} CSV lines");
     for fmi in ["2", "3"] {
         let d = out_dir(&format!("fmi{fmi}"));
         sim(&d, &["--fmu", fmi]);
         assert!(
-            d.join(format!("fmu/agrinav_plant_fmi{fmi}_b3200.fmu")).is_file()
+            d.join(format!("fmu/agrinav_plant_fmi{fmi}_b3200.fmu"))
+                .is_file()
                 && d.join(format!("fmu/agrinav_fmi{fmi}_b3200.fmu")).is_file(),
             "FMI {fmi}: the FMUs were not packaged"
         );
         let got_csv = read(&d, csv);
         if got_csv != want_csv {
-            let (a, b) = (String::from_utf8_lossy(&want_csv), String::from_utf8_lossy(&got_csv));
+            let (a, b) = (
+                String::from_utf8_lossy(&want_csv),
+                String::from_utf8_lossy(&got_csv),
+            );
             let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
             panic!(
                 "FMI {fmi}: CSV differs from the direct path (first differing line {first:?}): \
@@ -99,5 +111,8 @@ fn a_plant_fmu_for_another_beam_count_is_refused_with_the_reason() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
-    assert!(err.contains("beams_per_turn = 3200") && err.contains("360"), "{err}");
+    assert!(
+        err.contains("beams_per_turn = 3200") && err.contains("360"),
+        "{err}"
+    );
 }

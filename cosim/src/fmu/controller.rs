@@ -29,6 +29,7 @@
 use super::ffi::osmp_bytes;
 use super::model::{Model, ModelError};
 use super::ports::{FmiVersion, PortList, PortSpec, PortType, Slot, Start, Variability};
+use super::sensor_ports::{SensorPorts, Side, add_sensor_ports};
 use super::values::{ByteReader, ByteWriter, Values};
 use agrinav_controller::Config;
 use agrinav_controller::lidar::ScanView;
@@ -75,18 +76,8 @@ struct Ports {
     range_max: Slot,
     pose_given: Slot,
     pose: [Slot; 3],
-    scan_valid: Slot,
-    ranges: Slot,
-    angle_min: Slot,
-    angle_inc: Slot,
-    odo_valid: Slot,
-    odo_v: Slot,
-    odo_w: Slot,
-    cam_lo: Option<Slot>,
-    cam_hi: Option<Slot>,
-    cam_size: Option<Slot>,
-    cam_frame: Option<Slot>,
-    cam_dims: [Slot; 4],
+    /// The inputs the plant FMU's outputs feed, by name.
+    s: SensorPorts,
     v: Slot,
     omega: Slot,
     wheels: [Slot; 4],
@@ -252,137 +243,7 @@ fn build(
         )?,
     ];
 
-    let scan_valid = add(
-        &mut l,
-        PortSpec::input(
-            "scan.valid",
-            boolean(false),
-            "A new scan is given this step",
-        ),
-    )?;
-    let n = layout.beams;
-    let ranges = if fmi3 {
-        add(
-            &mut l,
-            PortSpec::input(
-                "scan.range",
-                Start::Real(vec![0.0; n]),
-                "Ranges, beam i at angle_min + i*angle_increment (0: no return)",
-            )
-            .unit("m")
-            .array(n),
-        )?
-    } else {
-        let first = add(
-            &mut l,
-            PortSpec::input("scan.range[0]", real(0.0), "Range of beam 0 (0: no return)").unit("m"),
-        )?;
-        for i in 1..n {
-            add(
-                &mut l,
-                PortSpec::input(
-                    format!("scan.range[{i}]"),
-                    real(0.0),
-                    format!("Range of beam {i}"),
-                )
-                .unit("m"),
-            )?;
-        }
-        Slot { len: n, ..first }
-    };
-    let inc = std::f64::consts::TAU / n as f64;
-    let angle_min = add(
-        &mut l,
-        PortSpec::input(
-            "scan.angle_min",
-            real(-std::f64::consts::PI),
-            "Angle of beam 0 (CCW, LiDAR frame)",
-        )
-        .unit("rad"),
-    )?;
-    let angle_inc = add(
-        &mut l,
-        PortSpec::input("scan.angle_increment", real(inc), "Angle between beams").unit("rad"),
-    )?;
-    let odo_valid = add(
-        &mut l,
-        PortSpec::input(
-            "odometry.valid",
-            boolean(false),
-            "Odometry is given this step",
-        ),
-    )?;
-    let odo_v = add(
-        &mut l,
-        PortSpec::input("odometry.v", real(0.0), "Measured forward speed").unit("m/s"),
-    )?;
-    let odo_w = add(
-        &mut l,
-        PortSpec::input("odometry.yaw_rate", real(0.0), "Measured yaw rate (CCW)").unit("rad/s"),
-    )?;
-    let (cam_lo, cam_hi, cam_size, cam_frame) = if fmi3 {
-        let f = add(
-            &mut l,
-            PortSpec::input(
-                "camera.frame",
-                Start::Binary(Vec::new()),
-                "Frame pixels, row-major (empty: no frame this step)",
-            )
-            .mime("application/octet-stream"),
-        )?;
-        (None, None, None, Some(f))
-    } else {
-        (
-            Some(add(
-                &mut l,
-                PortSpec::input(
-                    "camera.base.lo",
-                    int(0),
-                    "OSMP: low 32 bits of the frame's address",
-                ),
-            )?),
-            Some(add(
-                &mut l,
-                PortSpec::input(
-                    "camera.base.hi",
-                    int(0),
-                    "OSMP: high 32 bits of the frame's address",
-                ),
-            )?),
-            Some(add(
-                &mut l,
-                PortSpec::input(
-                    "camera.size",
-                    int(0),
-                    "OSMP: frame size in bytes (0: no frame this step)",
-                ),
-            )?),
-            None,
-        )
-    };
-    let cam_dims = [
-        add(
-            &mut l,
-            PortSpec::input("camera.width", int(0), "Frame width (px)"),
-        )?,
-        add(
-            &mut l,
-            PortSpec::input("camera.height", int(0), "Frame height (px)"),
-        )?,
-        add(
-            &mut l,
-            PortSpec::input("camera.stride", int(0), "Bytes per row"),
-        )?,
-        add(
-            &mut l,
-            PortSpec::input(
-                "camera.format",
-                int(1),
-                "0 gray8, 1 rgb8, 2 bgr8, 3 rgba8, 4 bgra8",
-            ),
-        )?,
-    ];
-
+    let sensors = add_sensor_ports(&mut l, layout.beams, Side::Input)?;
     let v = add(
         &mut l,
         PortSpec::output("v", real(0.0), "Forward speed command").unit("m/s"),
@@ -589,18 +450,7 @@ fn build(
         range_max,
         pose_given,
         pose,
-        scan_valid,
-        ranges,
-        angle_min,
-        angle_inc,
-        odo_valid,
-        odo_v,
-        odo_w,
-        cam_lo,
-        cam_hi,
-        cam_size,
-        cam_frame,
-        cam_dims,
+        s: sensors,
         v,
         omega,
         wheels,
@@ -722,17 +572,17 @@ impl ControllerModel {
     fn step_at(&mut self, t_s: f64, v: &mut Values) -> Result<(), ModelError> {
         let p = self.p;
         let time_us = (t_s * 1e6).round() as i64;
-        let scan_given = v.boolean[p.scan_valid.offset];
+        let scan_given = v.boolean[p.s.scan_valid.offset];
         if scan_given {
             self.ranges_buf.clear();
             self.ranges_buf
-                .extend(v.reals(&p.ranges).iter().map(|r| *r as f32));
+                .extend(v.reals(&p.s.ranges).iter().map(|r| *r as f32));
         }
         let scan = scan_given.then(|| ScanInput {
             scan: ScanView {
                 stamp_us: time_us,
-                angle_min_rad: v.real[p.angle_min.offset],
-                angle_increment_rad: v.real[p.angle_inc.offset],
+                angle_min_rad: v.real[p.s.angle_min.offset],
+                angle_increment_rad: v.real[p.s.angle_inc.offset],
                 range_min_m: v.real[p.range_min.offset] as f32,
                 range_max_m: v.real[p.range_max.offset] as f32,
                 ranges_m: &self.ranges_buf,
@@ -744,10 +594,10 @@ impl ControllerModel {
                 yaw_rad: v.real[p.pose[2].offset],
             }),
         });
-        let [w, h, stride, format] = p.cam_dims.map(|s| v.integer[s.offset]);
-        let data: &[u8] = match (p.cam_frame, p.cam_lo, p.cam_hi, p.cam_size) {
-            (Some(f), ..) => &v.binary[f.offset],
-            (None, Some(lo), Some(hi), Some(size)) => {
+        let [w, h, stride, format] = p.s.cam_dims.map(|s| v.integer[s.offset]);
+        let data: &[u8] = match (p.s.frame, p.s.osmp) {
+            (Some(f), _) => &v.binary[f.offset],
+            (None, Some([lo, hi, size])) => {
                 let (lo, hi, size) = (
                     v.integer[lo.offset],
                     v.integer[hi.offset],
@@ -779,9 +629,9 @@ impl ControllerModel {
                 data,
             })
         };
-        let odometry = v.boolean[p.odo_valid.offset].then(|| Odometry {
-            v_mps: v.real[p.odo_v.offset],
-            yaw_rate_radps: v.real[p.odo_w.offset],
+        let odometry = v.boolean[p.s.odo_valid.offset].then(|| Odometry {
+            v_mps: v.real[p.s.odo_v.offset],
+            yaw_rate_radps: v.real[p.s.odo_w.offset],
         });
         let inputs = Inputs {
             time_us,
@@ -860,7 +710,11 @@ impl Model for ControllerModel {
         w.bytes(&out);
     }
 
-    fn restore_state(&mut self, r: &mut ByteReader<'_>, values: &mut Values) -> Result<(), ModelError> {
+    fn restore_state(
+        &mut self,
+        r: &mut ByteReader<'_>,
+        values: &mut Values,
+    ) -> Result<(), ModelError> {
         let bad = |e: serde_json::Error| ModelError::Parameter(format!("FMU state: {e}"));
         let state: ControllerState = serde_json::from_slice(r.bytes()?).map_err(bad)?;
         let out: Outputs = serde_json::from_slice(r.bytes()?).map_err(bad)?;

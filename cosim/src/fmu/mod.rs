@@ -18,6 +18,7 @@ pub mod model_description;
 pub mod package;
 pub mod plant;
 pub mod ports;
+pub mod sensor_ports;
 pub mod values;
 
 #[cfg(test)]

@@ -27,6 +27,7 @@
 
 use super::model::{Model, ModelError};
 use super::ports::{FmiVersion, PortList, PortSpec, Slot, Start, Variability};
+use super::sensor_ports::{SensorPorts, Side, add_sensor_ports};
 use super::values::{ByteReader, ByteWriter, Values};
 use crate::plant::rig::PlantRig;
 use crate::scenario::{BUILTIN, Scenario};
@@ -56,18 +57,8 @@ struct Ports {
     scenario: Slot,
     seed: Slot,
     wheel: [Slot; 2],
-    scan_valid: Slot,
-    ranges: Slot,
-    angle_min: Slot,
-    angle_inc: Slot,
-    odo_valid: Slot,
-    odo: [Slot; 2],
-    /// FMI 2: lo, hi, size.
-    osmp: Option<[Slot; 3]>,
-    /// FMI 3.
-    frame: Option<Slot>,
-    /// width, height, stride, format.
-    cam_dims: [Slot; 4],
+    /// The outputs that feed the controller FMU's inputs, by name.
+    s: SensorPorts,
     /// x, y, heading, wheel left rpm, wheel right rpm, clearance, lidar min.
     truth: [Slot; 7],
     truth_step: Slot,
@@ -81,7 +72,6 @@ fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports), Mode
             layout.beams
         )));
     }
-    let fmi3 = version == FmiVersion::Fmi3;
     let mut l = PortList::new(version);
     let add = |l: &mut PortList, spec: PortSpec| -> Result<Slot, ModelError> {
         let vr = l.add(spec)?;
@@ -89,7 +79,6 @@ fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports), Mode
     };
     let real = |x: f64| Start::Real(vec![x]);
     let int = |x: i32| Start::Integer(vec![x]);
-    let boolean = |x: bool| Start::Boolean(vec![x]);
     let out = PortSpec::output;
 
     let scenario = add(
@@ -120,136 +109,7 @@ fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports), Mode
             PortSpec::input("wheel.right", real(0.0), "Right wheel speed command").unit("rad/s"),
         )?,
     ];
-    let scan_valid = add(
-        &mut l,
-        out(
-            "scan.valid",
-            boolean(false),
-            "A LiDAR turn was taken this step",
-        ),
-    )?;
-    let n = layout.beams;
-    let ranges = if fmi3 {
-        add(
-            &mut l,
-            out(
-                "scan.range",
-                Start::Real(vec![0.0; n]),
-                "Ranges, beam i at angle_min + i*angle_increment (inf: no return)",
-            )
-            .unit("m")
-            .array(n),
-        )?
-    } else {
-        let first = add(
-            &mut l,
-            out("scan.range[0]", real(0.0), "Range of beam 0 (inf: no return)").unit("m"),
-        )?;
-        for i in 1..n {
-            add(
-                &mut l,
-                PortSpec::output(
-                    format!("scan.range[{i}]"),
-                    real(0.0),
-                    format!("Range of beam {i}"),
-                )
-                .unit("m"),
-            )?;
-        }
-        Slot { len: n, ..first }
-    };
-    let angle_min = add(
-        &mut l,
-        out(
-            "scan.angle_min",
-            real(-std::f64::consts::PI),
-            "Angle of beam 0 (CCW, LiDAR frame)",
-        )
-        .unit("rad"),
-    )?;
-    let angle_inc = add(
-        &mut l,
-        out(
-            "scan.angle_increment",
-            real(std::f64::consts::TAU / n as f64),
-            "Angle between beams",
-        )
-        .unit("rad"),
-    )?;
-    let odo_valid = add(
-        &mut l,
-        out("odometry.valid", boolean(false), "Odometry is given"),
-    )?;
-    let odo = [
-        add(
-            &mut l,
-            out("odometry.v", real(0.0), "Encoder forward speed over the last step").unit("m/s"),
-        )?,
-        add(
-            &mut l,
-            out(
-                "odometry.yaw_rate",
-                real(0.0),
-                "Encoder yaw rate over the last step (CCW)",
-            )
-            .unit("rad/s"),
-        )?,
-    ];
-    let (osmp, frame) = if fmi3 {
-        let f = add(
-            &mut l,
-            out(
-                "camera.frame",
-                Start::Binary(Vec::new()),
-                "Frame pixels, row-major (empty: no frame this step)",
-            )
-            .mime("application/octet-stream"),
-        )?;
-        (None, Some(f))
-    } else {
-        (
-            Some([
-                add(
-                    &mut l,
-                    out(
-                        "camera.base.lo",
-                        int(0),
-                        "OSMP: low 32 bits of the frame's address",
-                    ),
-                )?,
-                add(
-                    &mut l,
-                    out(
-                        "camera.base.hi",
-                        int(0),
-                        "OSMP: high 32 bits of the frame's address",
-                    ),
-                )?,
-                add(
-                    &mut l,
-                    out(
-                        "camera.size",
-                        int(0),
-                        "OSMP: frame size in bytes (0: no frame this step); valid until the end of the next doStep",
-                    ),
-                )?,
-            ]),
-            None,
-        )
-    };
-    let cam_dims = [
-        add(&mut l, out("camera.width", int(0), "Frame width (px)"))?,
-        add(&mut l, out("camera.height", int(0), "Frame height (px)"))?,
-        add(&mut l, out("camera.stride", int(0), "Bytes per row"))?,
-        add(
-            &mut l,
-            out(
-                "camera.format",
-                int(1),
-                "0 gray8, 1 rgb8, 2 bgr8, 3 rgba8, 4 bgra8",
-            ),
-        )?,
-    ];
+    let sensors = add_sensor_ports(&mut l, layout.beams, Side::Output)?;
     let truth = [
         add(
             &mut l,
@@ -269,7 +129,12 @@ fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports), Mode
         )?,
         add(
             &mut l,
-            out("truth.wheel_right_rpm", real(0.0), "Actual right wheel speed").unit("r/min"),
+            out(
+                "truth.wheel_right_rpm",
+                real(0.0),
+                "Actual right wheel speed",
+            )
+            .unit("r/min"),
         )?,
         add(
             &mut l,
@@ -304,15 +169,7 @@ fn build(version: FmiVersion, layout: &Layout) -> Result<(PortList, Ports), Mode
             scenario,
             seed,
             wheel,
-            scan_valid,
-            ranges,
-            angle_min,
-            angle_inc,
-            odo_valid,
-            odo,
-            osmp,
-            frame,
-            cam_dims,
+            s: sensors,
             truth,
             truth_step,
         },
@@ -349,9 +206,8 @@ impl PlantModel {
         let sc = scenario_from_parameter(&v.string[self.p.scenario.offset])?;
         let seed = match v.integer[self.p.seed.offset] {
             -1 => sc.seed,
-            s => u64::try_from(s).map_err(|_| {
-                ModelError::Parameter(format!("seed must be >= 0 or -1, got {s}"))
-            })?,
+            s => u64::try_from(s)
+                .map_err(|_| ModelError::Parameter(format!("seed must be >= 0 or -1, got {s}")))?,
         };
         if sc.lidar.enabled && sc.lidar.beams_per_turn as usize != self.layout.beams {
             return Err(ModelError::Parameter(format!(
@@ -387,34 +243,34 @@ impl PlantModel {
             return;
         };
         let scan = rig.scan();
-        v.boolean[p.scan_valid.offset] = scan.is_some();
+        v.boolean[p.s.scan_valid.offset] = scan.is_some();
         if let Some(s) = scan {
-            let out = &mut v.real[p.ranges.offset..p.ranges.offset + p.ranges.len];
+            let out = &mut v.real[p.s.ranges.offset..p.s.ranges.offset + p.s.ranges.len];
             for (o, r) in out.iter_mut().zip(&s.ranges_m) {
                 *o = f64::from(*r);
             }
-            v.real[p.angle_min.offset] = s.angle_min_rad;
-            v.real[p.angle_inc.offset] = s.angle_increment_rad;
+            v.real[p.s.angle_min.offset] = s.angle_min_rad;
+            v.real[p.s.angle_inc.offset] = s.angle_increment_rad;
         }
         let odo = rig.odometry();
-        v.boolean[p.odo_valid.offset] = true;
-        v.real[p.odo[0].offset] = odo.v_mps;
-        v.real[p.odo[1].offset] = odo.yaw_rate_radps;
+        v.boolean[p.s.odo_valid.offset] = true;
+        v.real[p.s.odo_v.offset] = odo.v_mps;
+        v.real[p.s.odo_w.offset] = odo.yaw_rate_radps;
         let frame = rig.frame();
         if let Some((w, h, stride)) = rig.frame_geometry() {
             let to_i32 = |x: usize| i32::try_from(x).unwrap_or(i32::MAX);
-            v.integer[p.cam_dims[0].offset] = to_i32(w as usize);
-            v.integer[p.cam_dims[1].offset] = to_i32(h as usize);
-            v.integer[p.cam_dims[2].offset] = to_i32(stride);
+            v.integer[p.s.cam_dims[0].offset] = to_i32(w as usize);
+            v.integer[p.s.cam_dims[1].offset] = to_i32(h as usize);
+            v.integer[p.s.cam_dims[2].offset] = to_i32(stride);
             // The renderer draws RGB8 (code 1 of the controller's pixel formats).
-            v.integer[p.cam_dims[3].offset] = 1;
+            v.integer[p.s.cam_dims[3].offset] = 1;
         }
         let bytes: &[u8] = if frame.is_some() {
             &self.frames[self.front]
         } else {
             &[]
         };
-        if let Some([lo, hi, size]) = p.osmp {
+        if let Some([lo, hi, size]) = p.s.osmp {
             let addr = if bytes.is_empty() {
                 0
             } else {
@@ -424,7 +280,7 @@ impl PlantModel {
             v.integer[hi.offset] = (addr >> 32) as u32 as i32;
             v.integer[size.offset] = i32::try_from(bytes.len()).unwrap_or(0);
         }
-        if let Some(f) = p.frame {
+        if let Some(f) = p.s.frame {
             let b = &mut v.binary[f.offset];
             b.clear();
             b.extend_from_slice(bytes);
@@ -510,7 +366,10 @@ impl Model for PlantModel {
                 ),
             });
         }
-        let cmd = [v.real[self.p.wheel[0].offset], v.real[self.p.wheel[1].offset]];
+        let cmd = [
+            v.real[self.p.wheel[0].offset],
+            v.real[self.p.wheel[1].offset],
+        ];
         for _ in 0..n as u64 {
             self.period(cmd, v);
         }
@@ -624,7 +483,8 @@ mod tests {
         let token = instantiation_token::<PlantModel>(version, &Layout { beams }).unwrap();
         let mut i = Instance::<PlantModel>::new("p", version, &token, false, None).unwrap();
         let vr = i.ports.by_name("scenario").unwrap().vr;
-        i.set_string("p", &[vr], vec![scenario.to_string()]).unwrap();
+        i.set_string("p", &[vr], vec![scenario.to_string()])
+            .unwrap();
         i.enter_initialization().unwrap();
         i
     }
@@ -655,8 +515,14 @@ mod tests {
             rig.sense();
             let o = rig.observe();
             assert_eq!(real(&i, "truth.x").to_bits(), o.pose.x_m.to_bits());
-            assert_eq!(real(&i, "truth.heading").to_bits(), o.pose.heading_rad.to_bits());
-            assert_eq!(real(&i, "truth.lidar_min").to_bits(), o.lidar_min_m.to_bits());
+            assert_eq!(
+                real(&i, "truth.heading").to_bits(),
+                o.pose.heading_rad.to_bits()
+            );
+            assert_eq!(
+                real(&i, "truth.lidar_min").to_bits(),
+                o.lidar_min_m.to_bits()
+            );
             let r0 = real(&i, "scan.range[17]");
             assert_eq!(r0, f64::from(rig.scan().unwrap().ranges_m[17]));
         }
@@ -672,7 +538,10 @@ mod tests {
         assert!(e.contains("period"), "{e}");
         // Refused before anything changed: a proper step still works, two periods at once too.
         i.do_step("p", 0.0, 0.2).unwrap();
-        let s = *i.ports.slot(i.ports.by_name("truth.step").unwrap().vr).unwrap();
+        let s = *i
+            .ports
+            .slot(i.ports.by_name("truth.step").unwrap().vr)
+            .unwrap();
         assert_eq!(i.values.integer[s.offset], 2);
     }
 
@@ -683,7 +552,10 @@ mod tests {
         assert!(e.contains("scenario"), "{e}");
         let mut i = instance(FmiVersion::Fmi2, 720, &scenario_text());
         let e = i.exit_initialization().unwrap_err().to_string();
-        assert!(e.contains("beams_per_turn = 360") && e.contains("720"), "{e}");
+        assert!(
+            e.contains("beams_per_turn = 360") && e.contains("720"),
+            "{e}"
+        );
     }
 
     /// A restored FMU state continues exactly like the original, and its frame address points
@@ -707,7 +579,7 @@ mod tests {
             };
             let a = run(&mut i);
             i.restore("SetFMUstate", &snap).unwrap();
-            if let Some([lo, hi, size]) = i.model.p.osmp {
+            if let Some([lo, hi, size]) = i.model.p.s.osmp {
                 let addr = (u64::from(i.values.integer[hi.offset] as u32) << 32)
                     | u64::from(i.values.integer[lo.offset] as u32);
                 let front = &i.model.frames[i.model.front];

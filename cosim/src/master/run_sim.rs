@@ -183,7 +183,10 @@ pub fn two_fmu_system(
             "scenario".to_string(),
             toml::Value::String(scenario.to_toml_string()),
         ),
-        ("seed".to_string(), toml::Value::Integer(i64::from(seed_i32))),
+        (
+            "seed".to_string(),
+            toml::Value::Integer(i64::from(seed_i32)),
+        ),
     ]
     .into_iter()
     .collect();

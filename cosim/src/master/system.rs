@@ -326,10 +326,7 @@ impl System {
                 values.push(self.slaves[l.from.0].get(&l.from.1)?);
             }
         }
-        let targets = self
-            .links
-            .iter()
-            .filter(|l| to.is_none_or(|t| t == l.to.0));
+        let targets = self.links.iter().filter(|l| to.is_none_or(|t| t == l.to.0));
         for (l, v) in targets.zip(values) {
             self.slaves[l.to.0].set(&l.to.1, &v)?;
         }
