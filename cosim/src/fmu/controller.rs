@@ -731,35 +731,24 @@ impl Model for ControllerModel {
 /// `modelIdentifier` of the controller FMU: the library is `binaries/<platform>/agrinav.so`.
 pub const MODEL_IDENTIFIER: &str = "agrinav";
 
-/// The controller FMU's `modelDescription.xml` for `version` and `layout`.
-pub fn model_description_xml(version: FmiVersion, layout: &Layout) -> Result<String, ModelError> {
-    let ports = ControllerModel::ports(version, layout)?;
-    let token = super::model::instantiation_token::<ControllerModel>(version, layout)?;
-    let opts = super::model_description::XmlOptions {
-        model_name: "agrinav".into(),
-        model_identifier: MODEL_IDENTIFIER.into(),
-        token,
+fn packaging(layout: &Layout) -> super::model::Packaging<'static> {
+    super::model::Packaging {
+        model_name: "agrinav",
+        model_identifier: MODEL_IDENTIFIER,
         description: format!(
             "agrinav navigation and obstacle-avoidance controller (Han et al., Remote Sens. 2023), {} beams, {} obstacles reported",
             layout.beams, layout.obstacles
         ),
-        generation_tool: format!("agrinav {}", env!("CARGO_PKG_VERSION")),
         default_step_s: Config::default().step.period_s,
-        default_stop_s: 10.0,
-    };
-    Ok(super::model_description::model_description(&ports, &opts))
+    }
 }
 
-/// Why the controller FMU could not be packaged.
-#[derive(Debug, thiserror::Error)]
-pub enum BuildError {
-    /// The layout is out of range.
-    #[error(transparent)]
-    Model(#[from] ModelError),
-    /// Writing the archive failed.
-    #[error(transparent)]
-    Package(#[from] super::package::PackageError),
+/// The controller FMU's `modelDescription.xml` for `version` and `layout`.
+pub fn model_description_xml(version: FmiVersion, layout: &Layout) -> Result<String, ModelError> {
+    super::model::model_description_of::<ControllerModel>(version, layout, &packaging(layout))
 }
+
+pub use super::model::BuildError;
 
 /// The whole `.fmu` archive around `library` (the `libagrinav.so` cdylib bytes).
 pub fn fmu_archive(
@@ -767,14 +756,7 @@ pub fn fmu_archive(
     layout: &Layout,
     library: &[u8],
 ) -> Result<Vec<u8>, BuildError> {
-    let xml = model_description_xml(version, layout)?;
-    Ok(super::package::fmu_bytes(&super::package::FmuContents {
-        version,
-        model_identifier: MODEL_IDENTIFIER,
-        model_description: &xml,
-        library,
-        resources: Vec::new(),
-    })?)
+    super::model::fmu_archive_of::<ControllerModel>(version, layout, &packaging(layout), library)
 }
 
 #[cfg(test)]

@@ -129,3 +129,63 @@ pub fn layout_from_token<M: Model>(
     }
     Ok((layout, ports))
 }
+
+/// What a packaged model says about itself beyond its ports.
+#[derive(Debug, Clone)]
+pub struct Packaging<'a> {
+    /// `modelName`.
+    pub model_name: &'a str,
+    /// `modelIdentifier`: the library's basename in `binaries/<platform>/`.
+    pub model_identifier: &'a str,
+    /// `description`.
+    pub description: String,
+    /// `DefaultExperiment` step size (s).
+    pub default_step_s: f64,
+}
+
+/// `modelDescription.xml` of model `M` for `version` and `layout`.
+pub fn model_description_of<M: Model>(
+    version: FmiVersion,
+    layout: &M::Layout,
+    pkg: &Packaging<'_>,
+) -> Result<String, ModelError> {
+    let ports = M::ports(version, layout)?;
+    let opts = super::model_description::XmlOptions {
+        model_name: pkg.model_name.into(),
+        model_identifier: pkg.model_identifier.into(),
+        token: instantiation_token::<M>(version, layout)?,
+        description: pkg.description.clone(),
+        generation_tool: format!("agrinav {}", env!("CARGO_PKG_VERSION")),
+        default_step_s: pkg.default_step_s,
+        default_stop_s: 10.0,
+    };
+    Ok(super::model_description::model_description(&ports, &opts))
+}
+
+/// Why an FMU could not be packaged.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// The layout is out of range.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// Writing the archive failed.
+    #[error(transparent)]
+    Package(#[from] super::package::PackageError),
+}
+
+/// The whole `.fmu` archive of model `M` around `library` (its cdylib's bytes).
+pub fn fmu_archive_of<M: Model>(
+    version: FmiVersion,
+    layout: &M::Layout,
+    pkg: &Packaging<'_>,
+    library: &[u8],
+) -> Result<Vec<u8>, BuildError> {
+    let xml = model_description_of::<M>(version, layout, pkg)?;
+    Ok(super::package::fmu_bytes(&super::package::FmuContents {
+        version,
+        model_identifier: pkg.model_identifier,
+        model_description: &xml,
+        library,
+        resources: Vec::new(),
+    })?)
+}

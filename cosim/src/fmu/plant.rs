@@ -423,23 +423,22 @@ impl Model for PlantModel {
     }
 }
 
-/// The plant FMU's `modelDescription.xml` for `version` and `layout`.
-pub fn model_description_xml(version: FmiVersion, layout: &Layout) -> Result<String, ModelError> {
-    let ports = PlantModel::ports(version, layout)?;
-    let token = super::model::instantiation_token::<PlantModel>(version, layout)?;
-    let opts = super::model_description::XmlOptions {
-        model_name: "agrinav_plant".into(),
-        model_identifier: MODEL_IDENTIFIER.into(),
-        token,
+fn packaging(layout: &Layout) -> super::model::Packaging<'static> {
+    super::model::Packaging {
+        model_name: "agrinav_plant",
+        model_identifier: MODEL_IDENTIFIER,
         description: format!(
             "agrinav co-simulation plant: differential-drive robot, orchard world, RPLIDAR S2 ({} beams) and camera models; scenario by parameter",
             layout.beams
         ),
-        generation_tool: format!("agrinav {}", env!("CARGO_PKG_VERSION")),
+        // The built-in scenarios' period (the paper's 10 samples/s).
         default_step_s: 0.1,
-        default_stop_s: 10.0,
-    };
-    Ok(super::model_description::model_description(&ports, &opts))
+    }
+}
+
+/// The plant FMU's `modelDescription.xml` for `version` and `layout`.
+pub fn model_description_xml(version: FmiVersion, layout: &Layout) -> Result<String, ModelError> {
+    super::model::model_description_of::<PlantModel>(version, layout, &packaging(layout))
 }
 
 /// The whole `.fmu` archive around `library` (the `libagrinav_plant.so` cdylib bytes).
@@ -447,15 +446,8 @@ pub fn fmu_archive(
     version: FmiVersion,
     layout: &Layout,
     library: &[u8],
-) -> Result<Vec<u8>, super::controller::BuildError> {
-    let xml = model_description_xml(version, layout)?;
-    Ok(super::package::fmu_bytes(&super::package::FmuContents {
-        version,
-        model_identifier: MODEL_IDENTIFIER,
-        model_description: &xml,
-        library,
-        resources: Vec::new(),
-    })?)
+) -> Result<Vec<u8>, super::model::BuildError> {
+    super::model::fmu_archive_of::<PlantModel>(version, layout, &packaging(layout), library)
 }
 
 #[cfg(test)]
