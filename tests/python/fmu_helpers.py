@@ -124,3 +124,47 @@ def osmp_halves(address):
     hi = (address >> 32) & 0xFFFFFFFF
     signed = lambda x: x - (1 << 32) if x >= (1 << 31) else x  # noqa: E731
     return signed(lo), signed(hi)
+
+
+def fmutool_check(fmu, version):
+    """Runs `fmutool -input FMU -check` (fmu-manipulation-toolbox) and asserts it finds the FMU
+    compliant with no semantic error."""
+    import pathlib
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [str(pathlib.Path(sys.executable).parent / "fmutool"), "-input", str(fmu), "-check"],
+        capture_output=True, text=True, timeout=300,
+    )
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text
+    assert f"compliant with FMI-{version}.0" in text, text
+    assert "No semantic error" in text, text
+    return text
+
+
+def libcosim_connect_by_name(ex, idx, variables, pairs):
+    """Connects, in libcosim execution `ex`, every output of `src` to the same-named input of
+    `dst` for each (src, dst) in `pairs` (Real, Integer, Boolean); returns the link count.
+
+    libcosimpy 0.0.6's `connect_integer_variables` calls a wrapper it never defined
+    (AttributeError `_CosimExecution__connect_integer_variables`); the wrapper it did define for
+    libcosimc's `cosim_execution_connect_integer_variables` is `__connect_int_variables`."""
+    from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
+
+    connect_int = ex._CosimExecution__connect_int_variables
+    connect = {
+        CosimVariableType.REAL.value: ex.connect_real_variables,
+        CosimVariableType.BOOLEAN.value: ex.connect_boolean_variables,
+        CosimVariableType.INTEGER.value: lambda a, va, b, vb: connect_int(ex._CosimExecution__ptr, a, va, b, vb),
+    }
+    out, inp = CosimVariableCausality.OUTPUT.value, CosimVariableCausality.INPUT.value
+    links = 0
+    for src, dst in pairs:
+        for name, v in variables[src].items():
+            w = variables[dst].get(name)
+            if v.causality == out and w is not None and w.causality == inp:
+                assert connect[v.type](idx[src], v.reference, idx[dst], w.reference) == 0, name
+                links += 1
+    return links

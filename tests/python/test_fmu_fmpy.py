@@ -13,7 +13,7 @@ from conftest import run_agrinav
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
-from fmu_helpers import H, encode_recording, make_steps, osmp_halves, parse_canonical
+from fmu_helpers import H, encode_recording, fmutool_check, make_steps, osmp_halves, parse_canonical
 
 BEAMS = 720
 K = 8
@@ -61,14 +61,7 @@ def test_fmpy_validate_reports_no_problems(fmus, version):
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_fmutool_check_finds_no_semantic_error(fmus, version):
-    proc = subprocess.run(
-        [str(pathlib.Path(sys.executable).parent / "fmutool"), "-input", str(fmus[version]), "-check"],
-        capture_output=True, text=True, timeout=300,
-    )
-    text = proc.stdout + proc.stderr
-    assert proc.returncode == 0, text
-    assert f"compliant with FMI-{version}.0" in text, text
-    assert "No semantic error" in text, text
+    text = fmutool_check(fmus[version], version)
     assert "ERROR" not in text.upper().replace("NO SEMANTIC ERROR", ""), text
 
 

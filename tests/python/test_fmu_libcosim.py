@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from conftest import run_agrinav
-from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
+from fmu_helpers import libcosim_connect_by_name
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
@@ -36,19 +36,7 @@ def test_libcosim_and_agrinav_master_agree_on_plant_and_controller(tmp_path):
         idx[name] = ex.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name=name))
         assert idx[name] >= 0, name
     variables = {n: {v.name.decode(): v for v in ex.slave_variables(i)} for n, i in idx.items()}
-    connect = {
-        CosimVariableType.REAL.value: ex.connect_real_variables,
-        CosimVariableType.BOOLEAN.value: ex.connect_boolean_variables,
-        CosimVariableType.INTEGER.value: ex.connect_integer_variables,
-    }
-    links = 0
-    for src, dst in (("plant", "controller"), ("controller", "plant")):
-        for name, v in variables[src].items():
-            w = variables[dst].get(name)
-            if v.causality == CosimVariableCausality.OUTPUT.value and w is not None \
-                    and w.causality == CosimVariableCausality.INPUT.value:
-                assert connect[v.type](idx[src], v.reference, idx[dst], w.reference) == 0, name
-                links += 1
+    links = libcosim_connect_by_name(ex, idx, variables, [("plant", "controller"), ("controller", "plant")])
     assert links == 90 + 4 + 2  # ranges, scan.valid, odometry (3), v, omega
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)

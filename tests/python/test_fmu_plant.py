@@ -9,16 +9,14 @@ step before, and its time is integer nanoseconds), so the trajectory is not the 
 the bit; the verdict must be the same."""
 
 import math
-import pathlib
-import subprocess
-import sys
 import tomllib
 
 import pytest
 from conftest import run_agrinav, run_json
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
-from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
+from fmu_helpers import fmutool_check, libcosim_connect_by_name
+from libcosimpy.CosimEnums import CosimVariableType
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
@@ -58,22 +56,7 @@ def test_fmpy_validate_plant_fmu_reports_no_problems(plant_fmus, version):
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_fmutool_check_plant_fmu_finds_no_semantic_error(plant_fmus, version):
-    proc = subprocess.run(
-        [str(pathlib.Path(sys.executable).parent / "fmutool"), "-input", str(plant_fmus[version]), "-check"],
-        capture_output=True, text=True, timeout=300,
-    )
-    text = proc.stdout + proc.stderr
-    assert proc.returncode == 0, text
-    assert f"compliant with FMI-{version}.0" in text, text
-    assert "No semantic error" in text, text
-
-
-def _connect_integers(ex):
-    """libcosimpy 0.0.6's `connect_integer_variables` calls a wrapper it never defined
-    (AttributeError `_CosimExecution__connect_integer_variables`); the wrapper it did define for
-    libcosimc's `cosim_execution_connect_integer_variables` is `__connect_int_variables`."""
-    fn = ex._CosimExecution__connect_int_variables
-    return lambda a, va, b, vb: fn(ex._CosimExecution__ptr, a, va, b, vb)
+    fmutool_check(plant_fmus[version], version)
 
 
 def _goal(scenario):
@@ -108,19 +91,7 @@ def test_libcosim_runs_plant_and_controller_fmus_to_the_direct_verdict(tmp_path)
                 CosimVariableType.STRING.value: ex.string_initial_value,
             }[v.type]
             assert setter(idx[f["name"]], v.reference, value), name
-    connect = {
-        CosimVariableType.REAL.value: ex.connect_real_variables,
-        CosimVariableType.BOOLEAN.value: ex.connect_boolean_variables,
-        CosimVariableType.INTEGER.value: _connect_integers(ex),
-    }
-    links = 0
-    for src, dst in (("plant", "controller"), ("controller", "plant")):
-        for name, v in variables[src].items():
-            w = variables[dst].get(name)
-            if v.causality == CosimVariableCausality.OUTPUT.value and w is not None \
-                    and w.causality == CosimVariableCausality.INPUT.value:
-                assert connect[v.type](idx[src], v.reference, idx[dst], w.reference) == 0, name
-                links += 1
+    links = libcosim_connect_by_name(ex, idx, variables, [("plant", "controller"), ("controller", "plant")])
     # 3200 ranges, scan.valid, angle_min, angle_increment, odometry (3), OSMP frame (3) and its
     # geometry (4); wheel.left and wheel.right back.
     assert links == 3200 + 3 + 3 + 3 + 4 + 2
