@@ -88,3 +88,24 @@ fn system_file_errors_name_the_problem() {
             .is_err()
     );
 }
+
+#[test]
+fn coupling_parses_and_system_files_round_trip() {
+    let text = "step_s = 0.1\nstop_s = 1.0\ncoupling = \"gauss-seidel\"\n[[fmu]]\nname = \"c\"\npath = \"c.fmu\"\n[fmu.start]\n\"config.toml\" = \"\"\"\n[a]\nb = 1\n\"\"\"\n[[connection]]\nfrom = \"p.*\"\nto = \"c.*\"\n";
+    let file: super::SystemFile = toml::from_str(text).unwrap();
+    assert_eq!(file.coupling, super::Coupling::GaussSeidel);
+    // What `agrinav sim --fmu` writes reads back the same.
+    let again: super::SystemFile = toml::from_str(&toml::to_string(&file).unwrap()).unwrap();
+    assert_eq!(again.coupling, file.coupling);
+    assert_eq!(again.fmu[0].start, file.fmu[0].start);
+    assert_eq!(again.connection[0].to, "c.*");
+    let default: super::SystemFile =
+        toml::from_str("step_s = 0.1\nstop_s = 1.0\nfmu = []\n").unwrap();
+    assert_eq!(default.coupling, super::Coupling::Jacobi);
+    let e = toml::from_str::<super::SystemFile>(
+        "step_s = 0.1\nstop_s = 1.0\nfmu = []\ncoupling = \"seidel\"\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("gauss-seidel"), "{e}");
+}
