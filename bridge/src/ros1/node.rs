@@ -200,10 +200,48 @@ pub struct Counters {
     pub publish_errors: u64,
 }
 
+/// Asks the master whether it still knows a node (to notice a master restart).
+pub(crate) struct MasterWatch {
+    master: MasterClient,
+    /// The node's global name (`/agrinav`).
+    pub(crate) node_name: String,
+}
+
+impl MasterWatch {
+    /// A watch on the node behind `nh`, registered as `node_name`.
+    pub(crate) async fn new(
+        nh: &NodeHandle,
+        master_uri: &str,
+        node_name: &str,
+    ) -> Result<MasterWatch, String> {
+        let client_uri = nh.get_client_uri().await.map_err(|e| e.to_string())?;
+        let node_name = if node_name.starts_with('/') {
+            node_name.to_owned()
+        } else {
+            format!("/{node_name}")
+        };
+        let master = MasterClient::new(master_uri, client_uri, format!("{node_name}_health"))
+            .await
+            .map_err(|e| e.to_string())?;
+        Ok(MasterWatch { master, node_name })
+    }
+
+    /// Whether the master still lists this node.
+    pub(crate) async fn state(&self) -> MasterState {
+        let timeout = Duration::from_millis(500);
+        match tokio::time::timeout(timeout, self.master.lookup_node(&self.node_name)).await {
+            Ok(Ok(_)) => MasterState::Registered,
+            _ => match tokio::time::timeout(timeout, self.master.get_uri()).await {
+                Ok(Ok(_)) => MasterState::Forgotten,
+                _ => MasterState::Down,
+            },
+        }
+    }
+}
+
 struct Session {
     _nh: NodeHandle,
-    master: MasterClient,
-    node_name: String,
+    watch: MasterWatch,
     scan: Option<SubscriberAny>,
     image: Option<SubscriberAny>,
     odom: Option<SubscriberAny>,
@@ -214,7 +252,7 @@ struct Session {
     mask: PublisherAny,
 }
 
-async fn advertise<M: Ros1Message>(
+pub(crate) async fn advertise<M: Ros1Message>(
     nh: &NodeHandle,
     topic: &str,
     latching: bool,
@@ -224,7 +262,10 @@ async fn advertise<M: Ros1Message>(
         .map_err(|e| format!("advertising {topic}: {e}"))
 }
 
-async fn subscribe(nh: &NodeHandle, topic: &str) -> Result<Option<SubscriberAny>, String> {
+pub(crate) async fn subscribe(
+    nh: &NodeHandle,
+    topic: &str,
+) -> Result<Option<SubscriberAny>, String> {
     if topic.is_empty() {
         return Ok(None);
     }
@@ -239,15 +280,7 @@ impl Session {
         let nh = NodeHandle::new(&s.master_uri, &s.node_name)
             .await
             .map_err(|e| e.to_string())?;
-        let client_uri = nh.get_client_uri().await.map_err(|e| e.to_string())?;
-        let node_name = if s.node_name.starts_with('/') {
-            s.node_name.clone()
-        } else {
-            format!("/{}", s.node_name)
-        };
-        let master = MasterClient::new(&s.master_uri, client_uri, format!("{node_name}_health"))
-            .await
-            .map_err(|e| e.to_string())?;
+        let watch = MasterWatch::new(&nh, &s.master_uri, &s.node_name).await?;
         let cmd_vel = advertise::<Twist>(&nh, &s.cmd_vel_topic, false).await?;
         let obstacles = advertise::<MarkerArray>(&nh, &s.obstacles_topic, false).await?;
         let status = advertise::<std_msgs::String>(&nh, &s.status_topic, false).await?;
@@ -258,8 +291,7 @@ impl Session {
         let camera_info = subscribe(&nh, &s.camera_info_topic).await?;
         Ok(Session {
             _nh: nh,
-            master,
-            node_name,
+            watch,
             scan,
             image,
             odom,
@@ -270,23 +302,11 @@ impl Session {
             mask,
         })
     }
-
-    /// Whether the master still lists this node.
-    async fn master_state(&self) -> MasterState {
-        let timeout = Duration::from_millis(500);
-        match tokio::time::timeout(timeout, self.master.lookup_node(&self.node_name)).await {
-            Ok(Ok(_)) => MasterState::Registered,
-            _ => match tokio::time::timeout(timeout, self.master.get_uri()).await {
-                Ok(Ok(_)) => MasterState::Forgotten,
-                _ => MasterState::Down,
-            },
-        }
-    }
 }
 
 /// What the periodic master check found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum MasterState {
+pub(crate) enum MasterState {
     /// The master knows this node.
     Registered,
     /// A master answers but does not know this node: it restarted, so register again.
@@ -298,7 +318,7 @@ enum MasterState {
 
 /// Waits for the next message of an optional subscription (forever when absent or closed);
 /// `None` when the node lagged behind and messages were dropped.
-async fn next_of(sub: &mut Option<SubscriberAny>) -> Option<Bytes> {
+pub(crate) async fn next_of(sub: &mut Option<SubscriberAny>) -> Option<Bytes> {
     match sub {
         Some(s) => match s.next().await {
             Some(m) => m.ok(),
@@ -309,14 +329,19 @@ async fn next_of(sub: &mut Option<SubscriberAny>) -> Option<Bytes> {
 }
 
 /// Decodes a message received through `subscribe_any` (the TCPROS frame: `u32` length + body).
-fn decode<M: Ros1Message>(bytes: &[u8]) -> Result<M, String> {
+pub(crate) fn decode<M: Ros1Message>(bytes: &[u8]) -> Result<M, String> {
     M::from_framed_bytes(bytes).map_err(|e| format!("{}: {e}", M::ROS_TYPE))
 }
 
 /// Rate-limited stderr log of bad messages: the first 5, then every 100th.
-fn report_bad(count: u64, what: &str, err: &str) {
+pub(crate) fn report_bad(count: u64, what: &str, err: &str) {
+    report_bad_as("agrinav ros", count, what, err);
+}
+
+/// [`report_bad`] for another program name (`agrinav bridge`).
+pub(crate) fn report_bad_as(who: &str, count: u64, what: &str, err: &str) {
     if count <= 5 || count.is_multiple_of(100) {
-        eprintln!("agrinav ros: bad {what} #{count}: {err}");
+        eprintln!("{who}: bad {what} #{count}: {err}");
     }
 }
 
@@ -339,6 +364,8 @@ struct State<B: Brain> {
     last_scan_rx: Option<Instant>,
     markers: MarkerArray,
     mask_msg: Image,
+    /// The mask of the last step, copied out of the brain (reused).
+    mask_buf: Vec<u8>,
     seq: u32,
     last_mode: String,
 }
@@ -417,9 +444,14 @@ impl<B: Brain> State<B> {
             odom,
         };
         let brain = &mut self.brain;
+        let mask_buf = &mut self.mask_buf;
         let result = catch_unwind(AssertUnwindSafe(|| {
             let out = brain.step(&input);
-            let mask = out.mask.map(|m| (m.width, m.height, m.data.to_vec()));
+            let mask = out.mask.map(|m| {
+                mask_buf.clear();
+                mask_buf.extend_from_slice(m.data);
+                (m.width, m.height)
+            });
             (
                 out.linear_mps,
                 out.angular_radps,
@@ -446,9 +478,9 @@ impl<B: Brain> State<B> {
         obstacle_markers(&header, &obstacles, &mut markers);
         self.publish(&session.obstacles, &markers).await;
         self.markers = markers;
-        if let Some((mw, mh, data)) = mask {
+        if let Some((mw, mh)) = mask {
             let mut img = std::mem::take(&mut self.mask_msg);
-            mask_image(&header, mw, mh, &data, &mut img);
+            mask_image(&header, mw, mh, &self.mask_buf, &mut img);
             self.publish(&session.mask, &img).await;
             self.mask_msg = img;
         }
@@ -559,7 +591,7 @@ async fn connect(s: &NodeSettings, deadline: Option<Instant>) -> Option<Session>
 }
 
 #[cfg(unix)]
-async fn terminate_signal() {
+pub(crate) async fn terminate_signal() {
     use tokio::signal::unix::{SignalKind, signal};
     match (
         signal(SignalKind::interrupt()),
@@ -576,7 +608,7 @@ async fn terminate_signal() {
 }
 
 #[cfg(not(unix))]
-async fn terminate_signal() {
+pub(crate) async fn terminate_signal() {
     let _ = tokio::signal::ctrl_c().await;
 }
 
@@ -604,7 +636,7 @@ async fn run_async<B: Brain>(settings: NodeSettings, brain: B) -> Result<Counter
     };
     eprintln!(
         "agrinav ros: node {} up, master {}",
-        session.node_name, settings.master_uri
+        session.watch.node_name, settings.master_uri
     );
     let mut state = State {
         brain,
@@ -617,6 +649,7 @@ async fn run_async<B: Brain>(settings: NodeSettings, brain: B) -> Result<Counter
         last_scan_rx: None,
         markers: MarkerArray::default(),
         mask_msg: Image::default(),
+        mask_buf: Vec::new(),
         seq: 0,
         last_mode: String::new(),
         settings: settings.clone(),
@@ -658,7 +691,7 @@ async fn run_async<B: Brain>(settings: NodeSettings, brain: B) -> Result<Counter
                 }
                 if last_master_check.elapsed() >= Duration::from_millis(settings.master_check_ms) {
                     last_master_check = Instant::now();
-                    if session.master_state().await == MasterState::Forgotten {
+                    if session.watch.state().await == MasterState::Forgotten {
                         eprintln!("agrinav ros: the master restarted; registering again");
                         // Stop the robot through the existing peer connections first.
                         state.zero(&session).await;
