@@ -16,7 +16,9 @@ pub mod instance;
 pub mod model;
 pub mod model_description;
 pub mod package;
+pub mod plant;
 pub mod ports;
+pub mod sensor_ports;
 pub mod values;
 
 #[cfg(test)]
