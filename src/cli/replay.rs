@@ -106,12 +106,18 @@ pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
     let mut controller = Controller::new(cfg)?;
     let mut write_err = None;
     let t0 = std::time::Instant::now();
-    let report = run::replay(&recorded, &mut controller, |step, out| {
+    let report = run::replay(&recorded, &mut controller, |s, out| {
         if let Some(w) = writer.as_mut()
             && write_err.is_none()
-            && let Err(e) = w.step(step, out)
         {
-            write_err = Some(e);
+            let r = s
+                .prepared
+                .iter()
+                .try_for_each(|f| w.prepared_frame(&run::frame_view(f)))
+                .and_then(|()| w.step(&s.step, out));
+            if let Err(e) = r {
+                write_err = Some(e);
+            }
         }
     });
     let wall_s = t0.elapsed().as_secs_f64();

@@ -5,6 +5,7 @@
 
 use agrinav_bridge::record::RecorderOptions;
 use agrinav_bridge::record::run::{RunRecorder, SharedRecorder};
+use agrinav_controller::step::{Inputs, Outputs};
 use agrinav_cosim::report;
 use agrinav_cosim::scenario::{BUILTIN, PAPER_EXPERIMENTS, Scenario};
 use agrinav_cosim::sim;
@@ -50,6 +51,12 @@ pub struct SimArgs {
     /// run) or, for a single run, a `.mcap` file.
     #[arg(long, value_name = "DIR|FILE.mcap")]
     record: Option<PathBuf>,
+    /// Run each scenario as two FMUs wired by agrinav's FMI master: the plant FMU and the
+    /// controller FMU (FMI 2 by default, `--fmu 3` for FMI 3), packaged into `<out>/fmu/`.
+    /// Results are the same as the direct path's.
+    #[arg(long, value_name = "FMI", num_args = 0..=1, default_missing_value = "2",
+          value_parser = clap::value_parser!(u8).range(2..=3))]
+    fmu: Option<u8>,
 }
 
 /// Where the run `label` is recorded: `record` itself when it names a `.mcap` file, else a file
@@ -60,6 +67,58 @@ fn record_path(record: &Path, label: &str) -> PathBuf {
     } else {
         record.join(format!("{label}.mcap"))
     }
+}
+
+/// Runs one scenario at one speed, directly or as two FMUs packaged into `out/fmu`.
+fn run_one(
+    sc: &Scenario,
+    speed: f64,
+    fmi: Option<u8>,
+    out: &Path,
+    progress: impl FnMut(f64),
+    observe: &mut dyn FnMut(&Inputs<'_>, &Outputs),
+) -> Result<sim::RunOutput> {
+    let Some(fmi) = fmi else {
+        return Ok(sim::run_observed(sc, speed, sc.seed, progress, observe)?);
+    };
+    use super::fmu::{FmuKind, write_fmu};
+    use agrinav_cosim::fmu::{controller::MAX_OBSTACLES, ports::FmiVersion};
+    use agrinav_cosim::master::run_sim;
+    let version = if fmi == 3 {
+        FmiVersion::Fmi3
+    } else {
+        FmiVersion::Fmi2
+    };
+    let beams = sc.lidar.beams_per_turn as usize;
+    let dir = out.join("fmu");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let plant = dir.join(format!("agrinav_plant_fmi{fmi}_b{beams}.fmu"));
+    let controller = dir.join(format!("agrinav_fmi{fmi}_b{beams}.fmu"));
+    write_fmu(FmuKind::Plant, version, beams, 0, &plant, None)?;
+    // Every obstacle the controller reports reaches the record (the danger circles).
+    write_fmu(
+        FmuKind::Controller,
+        version,
+        beams,
+        MAX_OBSTACLES,
+        &controller,
+        None,
+    )?;
+    // The system as a file next to the FMUs, for `agrinav fmu run` or another master.
+    let mut system = run_sim::two_fmu_system(sc, speed, sc.seed, &plant, &controller)?;
+    for f in &mut system.fmu {
+        f.path = f.path.file_name().map(PathBuf::from).unwrap_or_default();
+    }
+    let sys_path = dir.join(format!("{}_{speed:.2}mps.system.toml", sc.name));
+    write(&sys_path, toml::to_string(&system)?.as_bytes())?;
+    Ok(run_sim::run_fmus(
+        sc,
+        speed,
+        sc.seed,
+        &plant,
+        &controller,
+        progress,
+    )?)
 }
 
 fn load(arg: &str, overrides: &[String]) -> Result<Scenario> {
@@ -116,6 +175,9 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     if let Some(rec) = &a.record {
+        if a.fmu.is_some() {
+            bail!("--record records the direct co-simulation path; it does not combine with --fmu");
+        }
         let runs: usize = scenarios
             .iter()
             .map(|s| {
@@ -164,10 +226,11 @@ pub fn run(a: SimArgs) -> Result<std::process::ExitCode> {
             };
             let mut observe = recorder.as_mut().map(|(r, _)| r.observer());
             let t0 = std::time::Instant::now();
-            let out = sim::run_observed(
+            let out = run_one(
                 sc,
                 speed,
-                sc.seed,
+                a.fmu,
+                &a.out,
                 |p| {
                     let pct = (p * 100.0) as u32;
                     if tty && pct != last_pct {

@@ -186,14 +186,7 @@ impl<'c, F: FnMut(&Inputs<'_>, &Outputs)> Stepper<'c, F> {
                 scan: self.scan.view(),
                 sensor_pose: None,
             }),
-            frame: self.frame_new.then(|| FrameView {
-                stamp_us: self.frame.stamp_us,
-                width: self.frame.width,
-                height: self.frame.height,
-                stride_bytes: self.frame.stride_bytes as usize,
-                format: self.frame.format,
-                data: &self.frame.data,
-            }),
+            frame: self.frame_new.then(|| super::run::frame_view(&self.frame)),
             odometry: self.odom,
         };
         self.controller.step_into(&inputs, &mut self.out);

@@ -16,6 +16,7 @@ pub mod external;
 pub mod run;
 
 use agrinav_controller::step::{Inputs, Outputs};
+use agrinav_controller::vision::FrameView;
 
 use agrinav_lcm_types::ros1::{EncodeError, Ros1Message};
 use std::collections::BTreeMap;
@@ -43,19 +44,35 @@ pub enum RecordError {
     Encode(#[from] EncodeError),
 }
 
-/// A hook a node calls after every controller step with the step's inputs and outputs (to
-/// record them, see [`run::SharedRecorder::observer`]).
+/// A hook a node calls after every controller step with the step's inputs and outputs, and
+/// with every frame it hands to `Controller::prepare_frame` between steps (to record them, see
+/// [`run::SharedRecorder::observer`]).
 pub struct StepObserver(pub Box<dyn StepHook>);
 
-/// What a [`StepObserver`] calls: any `FnMut(&Inputs, &Outputs) + Send`.
-pub trait StepHook: FnMut(&Inputs<'_>, &Outputs) + Send {}
+/// What a [`StepObserver`] calls. Any `FnMut(&Inputs, &Outputs) + Send` is one (ignoring
+/// prepared frames).
+pub trait StepHook: Send {
+    /// After a step.
+    fn step(&mut self, inputs: &Inputs<'_>, out: &Outputs);
+    /// After `Controller::prepare_frame(frame)`.
+    fn frame(&mut self, _frame: &FrameView<'_>) {}
+}
 
-impl<F: FnMut(&Inputs<'_>, &Outputs) + Send> StepHook for F {}
+impl<F: FnMut(&Inputs<'_>, &Outputs) + Send> StepHook for F {
+    fn step(&mut self, inputs: &Inputs<'_>, out: &Outputs) {
+        self(inputs, out)
+    }
+}
 
 impl StepObserver {
-    /// Calls the hook.
+    /// Calls the hook after a step.
     pub fn call(&mut self, inputs: &Inputs<'_>, out: &Outputs) {
-        (self.0)(inputs, out)
+        self.0.step(inputs, out)
+    }
+
+    /// Calls the hook after a frame was prepared.
+    pub fn frame(&mut self, frame: &FrameView<'_>) {
+        self.0.frame(frame)
     }
 }
 

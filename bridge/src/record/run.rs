@@ -22,7 +22,7 @@ use crate::ros1::convert::{ObstacleMarker, obstacle_markers, twist};
 use agrinav_controller::Config;
 use agrinav_controller::step::recording::{self, RecordedStep};
 use agrinav_controller::step::{Controller, Inputs, Outputs};
-use agrinav_controller::vision::PixelFormat;
+use agrinav_controller::vision::{FrameView, PixelFormat};
 use agrinav_lcm_types::ros1::{Header, Image, LaserScan, MarkerArray, Time};
 use std::path::Path;
 use std::sync::{Arc, Mutex};
@@ -37,6 +37,10 @@ pub const TOPIC_OUTPUTS_JSON: &str = "/agrinav/outputs";
 pub const STEP_ENCODING: &str = "agrinav.step.v1";
 /// Message encoding of canonical lines.
 pub const CANONICAL_ENCODING: &str = "agrinav.canonical.v1";
+/// Topic of frames handed to `Controller::prepare_frame` between steps (the LCM node does).
+pub const TOPIC_PREPARED: &str = "/agrinav/prepared_frame";
+/// Message encoding of prepared frames: a step recording of one step holding only the frame.
+pub const PREPARED_ENCODING: &str = "agrinav.prepared_frame.v1";
 /// Topic of the run's controller configuration.
 pub const TOPIC_CONFIG: &str = "/agrinav/config";
 /// Message encoding of the configuration (TOML text).
@@ -74,6 +78,7 @@ pub struct RunRecorder {
     image: Channel,
     markers: Channel,
     config: Channel,
+    prepared: Channel,
     line: String,
     steps: u64,
     step_buf: Vec<u8>,
@@ -99,6 +104,7 @@ impl RunRecorder {
         let image = rec.channel::<Image>(TOPIC_IMAGE)?;
         let markers = rec.channel::<MarkerArray>(TOPIC_OBSTACLES)?;
         let config = rec.raw_channel(TOPIC_CONFIG, CONFIG_ENCODING, None)?;
+        let prepared = rec.raw_channel(TOPIC_PREPARED, PREPARED_ENCODING, None)?;
         Ok(RunRecorder {
             rec,
             step,
@@ -109,6 +115,7 @@ impl RunRecorder {
             image,
             markers,
             config,
+            prepared,
             line: String::new(),
             steps: 0,
             step_buf: Vec::new(),
@@ -172,6 +179,27 @@ impl RunRecorder {
             r?;
         }
         Ok(())
+    }
+
+    /// Records a frame handed to `Controller::prepare_frame` before the next step (bit-exact on
+    /// `/agrinav/prepared_frame`, and as an Image on `/camera/image_raw`), so replay prepares it
+    /// too.
+    pub fn prepared_frame(&mut self, frame: &FrameView<'_>) -> Result<(), RecordError> {
+        let inputs = Inputs {
+            time_us: frame.stamp_us,
+            scan: None,
+            frame: Some(*frame),
+            odometry: None,
+        };
+        let t = ns(frame.stamp_us);
+        let mut bytes = std::mem::take(&mut self.step_buf);
+        bytes.clear();
+        recording::encode_header_into(&mut bytes);
+        recording::encode_step_into(&inputs, &mut bytes);
+        let r = self.rec.write_raw(self.prepared, t, t, &bytes);
+        self.step_buf = bytes;
+        r?;
+        self.sensors(&inputs)
     }
 
     /// Records one step from the inputs as the caller passed them to the controller: the
@@ -285,8 +313,20 @@ impl SharedRecorder {
     /// A step hook for [`crate::lcm::node::Node::set_observer`] and
     /// [`crate::ros1::controller::ControllerBrain::set_observer`].
     pub fn observer(&self) -> super::StepObserver {
-        let me = self.clone();
-        super::StepObserver(Box::new(move |inputs, out| me.observe(inputs, out)))
+        super::StepObserver(Box::new(self.clone()))
+    }
+
+    /// Records a prepared frame ([`RunRecorder::prepared_frame`]); a no-op after an error.
+    pub fn prepared_frame(&self, frame: &FrameView<'_>) {
+        let mut slot = self.slot();
+        if slot.error.is_some() {
+            return;
+        }
+        if let Some(r) = slot.rec.as_mut()
+            && let Err(e) = r.prepared_frame(frame)
+        {
+            slot.error = Some(e);
+        }
     }
 
     /// Closes the recording; the steps recorded, or the first error.
@@ -307,6 +347,15 @@ impl SharedRecorder {
     }
 }
 
+impl super::StepHook for SharedRecorder {
+    fn step(&mut self, inputs: &Inputs<'_>, out: &Outputs) {
+        self.observe(inputs, out)
+    }
+    fn frame(&mut self, frame: &FrameView<'_>) {
+        self.prepared_frame(frame)
+    }
+}
+
 /// One recorded step and, when present, the outputs recorded with it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunStep {
@@ -314,6 +363,8 @@ pub struct RunStep {
     pub step: RecordedStep,
     /// The canonical output line recorded for it.
     pub recorded: Option<String>,
+    /// Frames handed to `Controller::prepare_frame` since the previous step, in order.
+    pub prepared: Vec<recording::RecordedFrame>,
 }
 
 /// The readable content of a run recording.
@@ -331,6 +382,7 @@ pub struct Run {
 /// of a damaged file is returned with a description of the damage.
 pub fn read_run(bytes: &[u8]) -> Run {
     let mut run = Run::default();
+    let mut prepared = Vec::new();
     use mcap::read::Options;
     // A truncated file has no end magic; chunk CRCs catch corrupt chunks.
     let options = Options::IgnoreEndMagic | Options::ValidateChunkCrcs;
@@ -358,6 +410,7 @@ pub fn read_run(bytes: &[u8]) -> Run {
                 Ok(mut steps) if steps.len() == 1 => run.steps.push(RunStep {
                     step: steps.remove(0),
                     recorded: None,
+                    prepared: std::mem::take(&mut prepared),
                 }),
                 Ok(steps) => {
                     run.damage = Some(format!(
@@ -368,6 +421,19 @@ pub fn read_run(bytes: &[u8]) -> Run {
                 }
                 Err(e) => {
                     run.damage = Some(format!("message {i} on {TOPIC_STEP}: {e}"));
+                    break;
+                }
+            },
+            PREPARED_ENCODING => match recording::decode(&msg.data) {
+                Ok(mut steps) if steps.len() == 1 && steps[0].frame.is_some() => {
+                    prepared.extend(steps.remove(0).frame);
+                }
+                Ok(_) => {
+                    run.damage = Some(format!("message {i} on {TOPIC_PREPARED} is not one frame"));
+                    break;
+                }
+                Err(e) => {
+                    run.damage = Some(format!("message {i} on {TOPIC_PREPARED}: {e}"));
                     break;
                 }
             },
@@ -411,20 +477,24 @@ pub struct ReplayReport {
     pub differences: Vec<Difference>,
 }
 
-/// Feeds the recorded inputs through `controller` in order (no sleeping) and compares each
-/// step's canonical output line with the recorded one. `each` sees every step's replayed outputs
-/// (to write them elsewhere).
+/// Feeds the recorded inputs through `controller` in order (no sleeping): each step's prepared
+/// frames (`Controller::prepare_frame`), then the step; compares each step's canonical output
+/// line with the recorded one. `each` sees every step with its replayed outputs (to write them
+/// elsewhere).
 pub fn replay(
     run: &Run,
     controller: &mut Controller,
-    mut each: impl FnMut(&RecordedStep, &Outputs),
+    mut each: impl FnMut(&RunStep, &Outputs),
 ) -> ReplayReport {
     let mut report = ReplayReport::default();
     let mut out = Outputs::default();
     let mut line = String::new();
     for (index, s) in run.steps.iter().enumerate() {
+        for f in &s.prepared {
+            controller.prepare_frame(&frame_view(f));
+        }
         controller.step_into(&s.step.inputs(), &mut out);
-        each(&s.step, &out);
+        each(s, &out);
         report.steps += 1;
         if let Some(rec) = &s.recorded {
             report.compared += 1;
@@ -441,4 +511,16 @@ pub fn replay(
         }
     }
     report
+}
+
+/// The borrowed view of an owned frame.
+pub fn frame_view(f: &recording::RecordedFrame) -> FrameView<'_> {
+    FrameView {
+        stamp_us: f.stamp_us,
+        width: f.width,
+        height: f.height,
+        stride_bytes: f.stride_bytes as usize,
+        format: f.format,
+        data: &f.data,
+    }
 }

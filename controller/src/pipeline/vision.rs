@@ -256,6 +256,15 @@ impl VisionPipeline {
         &self.eroded
     }
 
+    /// The eroded mask (1 = track, packed `width·height`) of the last frame the pipeline
+    /// processed, with its size; `None` before the first frame (or if the last frame changed
+    /// the size and was then refused).
+    pub fn eroded_mask_view(&self) -> Option<(u32, u32, &[u8])> {
+        let sp = self.size.as_ref()?;
+        let n = sp.width as usize * sp.height as usize;
+        (n > 0 && self.eroded.len() == n).then_some((sp.width, sp.height, &self.eroded[..]))
+    }
+
     fn params_for(&mut self, width: u32, height: u32) -> Result<(), VisionError> {
         if self
             .size
@@ -788,7 +797,7 @@ mod tests {
         let (w, h) = (160, 120);
         // Blinded: near-white with a little noise (chroma < 24 everywhere).
         let white: Vec<u8> = (0..w * h * 3)
-            .map(|i| 250 - ((i as u32).wrapping_mul(2_654_435_761) >> 29) as u8)
+            .map(|i: u32| 250 - (i.wrapping_mul(2_654_435_761) >> 29) as u8)
             .collect();
         let o = run(&Config::default(), w, h, &white);
         assert!(!o.track_found);
