@@ -113,7 +113,7 @@ pub fn run(a: ReplayArgs) -> Result<std::process::ExitCode> {
             let r = s
                 .prepared
                 .iter()
-                .try_for_each(|f| w.prepared_frame(&run::frame_view(f)))
+                .try_for_each(|f| w.prepared_frame(&f.view()))
                 .and_then(|()| w.step(&s.step, out));
             if let Err(e) = r {
                 write_err = Some(e);

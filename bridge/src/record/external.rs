@@ -186,7 +186,7 @@ impl<'c, F: FnMut(&Inputs<'_>, &Outputs)> Stepper<'c, F> {
                 scan: self.scan.view(),
                 sensor_pose: None,
             }),
-            frame: self.frame_new.then(|| super::run::frame_view(&self.frame)),
+            frame: self.frame_new.then(|| self.frame.view()),
             odometry: self.odom,
         };
         self.controller.step_into(&inputs, &mut self.out);

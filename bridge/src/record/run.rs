@@ -491,7 +491,7 @@ pub fn replay(
     let mut line = String::new();
     for (index, s) in run.steps.iter().enumerate() {
         for f in &s.prepared {
-            controller.prepare_frame(&frame_view(f));
+            controller.prepare_frame(&f.view());
         }
         controller.step_into(&s.step.inputs(), &mut out);
         each(s, &out);
@@ -511,16 +511,4 @@ pub fn replay(
         }
     }
     report
-}
-
-/// The borrowed view of an owned frame.
-pub fn frame_view(f: &recording::RecordedFrame) -> FrameView<'_> {
-    FrameView {
-        stamp_us: f.stamp_us,
-        width: f.width,
-        height: f.height,
-        stride_bytes: f.stride_bytes as usize,
-        format: f.format,
-        data: &f.data,
-    }
 }

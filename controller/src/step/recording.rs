@@ -63,6 +63,20 @@ pub struct RecordedFrame {
     pub data: Vec<u8>,
 }
 
+impl RecordedFrame {
+    /// The borrowed frame.
+    pub fn view(&self) -> FrameView<'_> {
+        FrameView {
+            stamp_us: self.stamp_us,
+            width: self.width,
+            height: self.height,
+            stride_bytes: self.stride_bytes as usize,
+            format: self.format,
+            data: &self.data,
+        }
+    }
+}
+
 /// The inputs of one step, owned.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RecordedStep {
@@ -85,14 +99,7 @@ impl RecordedStep {
                 scan: s.view(),
                 sensor_pose: *pose,
             }),
-            frame: self.frame.as_ref().map(|f| FrameView {
-                stamp_us: f.stamp_us,
-                width: f.width,
-                height: f.height,
-                stride_bytes: f.stride_bytes as usize,
-                format: f.format,
-                data: &f.data,
-            }),
+            frame: self.frame.as_ref().map(RecordedFrame::view),
             odometry: self.odometry,
         }
     }
