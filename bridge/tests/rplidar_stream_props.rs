@@ -58,7 +58,10 @@ proptest! {
             for resync in [Resync::Sdk, Resync::Robust] {
                 for r in decode(format, resync, &bytes, chunk) {
                     builder.build(&r, 0, &mut scan).expect("a non-empty rotation always builds");
-                    prop_assert_eq!(scan.ranges_m.len(), 3560);
+                    // rplidar_ros publishes a rotation without one valid node as it is (over
+                    // 0..359°); any other fills the 3560 compensated bins.
+                    let want = if r.iter().all(|n| n.dist_mm_q2 == 0) { r.len() } else { 3560 };
+                    prop_assert_eq!(scan.ranges_m.len(), want);
                     prop_assert!(scan.angle_increment_rad > 0.0);
                     // Without compensation a rotation may be too thin for a span: a typed error.
                     let _ = raw.build(&r, 0, &mut scan);
