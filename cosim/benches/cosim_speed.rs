@@ -3,7 +3,9 @@
 //! the cost of one LiDAR turn and one camera frame alone.
 //!
 //! `cargo bench -p agrinav-cosim --bench cosim_speed` (prints a Markdown table). Set
-//! `COSIM_BENCH_SIM_S` to change the simulated seconds per case (default 20).
+//! `COSIM_BENCH_SIM_S` to change the simulated seconds per case (default 20). Set
+//! `COSIM_BENCH_ONLY=sensors` to time only the sensor models (e.g. under
+//! `valgrind --tool=callgrind`), with `COSIM_BENCH_REPS` calls each (default 200).
 
 use agrinav_controller::lidar::Scan;
 use agrinav_cosim::plant::camera::CameraRenderer;
@@ -35,6 +37,18 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(20.0);
+    let sensors_only = std::env::var("COSIM_BENCH_ONLY").is_ok_and(|v| v == "sensors");
+    let reps: i64 = std::env::var("COSIM_BENCH_REPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(200);
+    if !sensors_only {
+        scenario_tables(sim_s);
+    }
+    sensor_models(reps);
+}
+
+fn scenario_tables(sim_s: f64) {
     println!("## Co-simulation speed ({sim_s} s simulated per case)\n");
     println!("| scenario | sensors | sim s / wall s | ms per step |");
     println!("|---|---|---:|---:|");
@@ -66,7 +80,10 @@ fn main() {
         let (rate, ms) = sim_rate("orchard", &ov, sim_s);
         println!("| LiDAR 3200 + camera {w}×{h} | {rate:.0} | {ms:.2} |");
     }
-    // Sensor models alone, orchard world, 200 repetitions.
+}
+
+/// Sensor models alone, orchard world, `n` calls each.
+fn sensor_models(n: i64) {
     let sc = Scenario::builtin::<&str>("orchard", &[]).expect("orchard");
     let world = sc.world().expect("world");
     let pose = Pose2 {
@@ -76,7 +93,6 @@ fn main() {
     };
     let mut lidar = Lidar::new(sc.lidar.clone(), 1).expect("lidar");
     let mut scan = Scan::default();
-    let n = 200;
     let t0 = Instant::now();
     for k in 0..n {
         lidar.scan(&world, pose, k, &mut scan);

@@ -13,13 +13,27 @@
 //! form. A precomputed nearest-neighbour map then applies the lens distortion. Everything is
 //! precomputed at construction; a frame allocates nothing.
 //!
+//! Per frame: one pass culls the track edges, footprints and shadows to those near the frame's
+//! ground footprint; per row, the class and shade intervals are solved and the texture cell is
+//! stepped in 32.32 fixed point (additions only, a branch-free table lookup, integer shading); one
+//! pass gathers the output through the lens map, and a last one adds the noise with saturating
+//! byte arithmetic (vectorised by the compiler).
+//!
+//! Noise: a table of [`NOISE_TABLE_BYTES`] N(0, σ²) samples (each one of the 256 quantiles of
+//! N(0, σ²), chosen by a random byte) is drawn once per renderer from the camera's
+//! [`CounterRng`]; every [`NOISE_BLOCK_BYTES`] block of a frame adds a window of that table at
+//! an offset drawn per (frame, block). Departure: the noise of two frames is not independent
+//! (both are windows of one 256 KiB table, at random offsets); per frame it has the requested
+//! spread and no structure the vision pipeline could lock onto. No f64 transcendental is
+//! evaluated per pixel.
+//!
 //! Departures: obstacles and trunks are drawn as their ground footprints, not as upright
 //! solids (the vision pipeline only looks for the track on the ground); there is no sky
 //! (rows at or above the horizon are flat grey).
 
 use super::robot::Pose2;
 use super::world::{ObstacleKind, World};
-use crate::rng::{NoiseRng, stream};
+use crate::rng::{CounterRng, stream};
 use agrinav_controller::math::Point2;
 use agrinav_controller::vision::{CameraModel, FrameView, PixelFormat};
 use serde::{Deserialize, Serialize};
@@ -90,14 +104,17 @@ impl CameraParams {
     }
 }
 
+/// Length of the noise table (bytes).
+pub const NOISE_TABLE_BYTES: usize = 1 << 18;
+/// Frame bytes that share one noise-table offset.
+pub const NOISE_BLOCK_BYTES: usize = 1 << 14;
+
 /// Colour of rows that do not see the ground.
 const HORIZON_RGB: [u8; 3] = [170, 175, 180];
 /// Colour of obstacle footprints (the paper's grey tubes).
 const OBSTACLE_RGB: [u8; 3] = [70, 70, 75];
 /// Colour of trunk footprints.
 const TRUNK_RGB: [u8; 3] = [60, 45, 30];
-/// Marker for output pixels the lens map sends nowhere.
-const NO_SOURCE: u32 = u32::MAX;
 
 /// Ground line of one undistorted row: robot-frame ground point at the first column and its
 /// change per column.
@@ -121,25 +138,40 @@ enum Class {
 #[derive(Debug, Clone)]
 pub struct CameraRenderer {
     model: CameraModel,
-    noise_sigma: f64,
     /// Undistorted virtual image: origin (pixel coordinates of its (0, 0)) and size.
     virt_u0: i64,
     virt_v0: i64,
     virt_w: usize,
     virt_h: usize,
     rows: Vec<Option<RowGeom>>,
-    /// For each output pixel, the index of its source pixel in the virtual image.
+    /// For each output pixel, the index of its source pixel in the virtual image (pixels the
+    /// lens map sends nowhere point at the black pixel after the virtual image).
     remap: Vec<u32>,
+    /// The undistorted virtual image (RGB8), plus one black pixel.
     virt: Vec<u8>,
     class_row: Vec<u8>,
+    /// Shadow brightness per column (1 outside the row's shaded range between rows).
     shade_row: Vec<f32>,
-    /// Noise offset for one random byte: the 256 quantiles of N(0, σ²) (inverse CDF).
-    noise_lut: [i16; 256],
-    /// Texture multipliers (256 = 1.0) of a 256 × 256 tile of cells, for the last contrast used.
+    /// Noise table as (positive part, negative part) byte pairs: a pixel byte `v` becomes
+    /// `v.saturating_add(pos).saturating_sub(neg)`. Empty when σ = 0.
+    noise_pos: Vec<u8>,
+    noise_neg: Vec<u8>,
+    /// Texture multipliers (256 = 1.0, at most 1023) of a 256 × 256 tile of cells for the last
+    /// contrast used.
     texture: Vec<u16>,
+    /// Colour of an unshaded pixel of class `c` and texture multiplier `m` at the current
+    /// frame's gain: `colour_lut[c << 10 | m]` (rebuilt per frame, 4096 entries).
+    colour_lut: Vec<[u8; 3]>,
     texture_contrast: f64,
+    /// `shade_row` in fixed point (256 = 1; 256 outside the shaded range between rows).
     shade_fixed: Vec<u32>,
-    rng: NoiseRng,
+    /// Track edges, obstacles and shadows near the current frame's ground footprint.
+    near_edges: Vec<usize>,
+    near_obstacles: Vec<usize>,
+    near_shadows: Vec<usize>,
+    rng: CounterRng,
+    /// Frames rendered so far (the noise counter's high part).
+    frame_no: u64,
     frame: Vec<u8>,
 }
 
@@ -287,11 +319,12 @@ impl CameraRenderer {
             (umin, umax, vmin, vmax) = (0, 0, 0, 0);
         }
         let (virt_w, virt_h) = ((umax - umin + 1) as usize, (vmax - vmin + 1) as usize);
+        let black = (virt_w * virt_h) as u32;
         let remap = src
             .iter()
             .map(|s| match s {
                 Some((uu, vv)) => ((vv - vmin) as usize * virt_w + (uu - umin) as usize) as u32,
-                None => NO_SOURCE,
+                None => black,
             })
             .collect();
         // The ground line of each virtual row, from two columns far apart (exactly affine).
@@ -307,24 +340,43 @@ impl CameraRenderer {
                 })
             })
             .collect();
-        let noise_lut = noise_table(noise_sigma);
+        let rng = CounterRng::new(seed, stream::CAMERA);
+        let (noise_pos, noise_neg) = if noise_sigma > 0.0 {
+            let lut = noise_table(noise_sigma);
+            // Table draws use counters below 2^32; per-frame offsets use frame << 32 | block.
+            let draws: Vec<i16> = (0..NOISE_TABLE_BYTES / 8)
+                .flat_map(|k| rng.bits(k as u64).to_le_bytes())
+                .map(|b| lut[b as usize])
+                .collect();
+            (
+                draws.iter().map(|&n| n.clamp(0, 255) as u8).collect(),
+                draws.iter().map(|&n| (-n).clamp(0, 255) as u8).collect(),
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
         CameraRenderer {
             model,
-            noise_sigma,
             virt_u0: umin,
             virt_v0: vmin,
             virt_w,
             virt_h,
             rows,
             remap,
-            virt: vec![0; virt_w * virt_h * 3],
+            virt: vec![0; (virt_w * virt_h + 1) * 3],
             class_row: vec![0; virt_w],
             shade_row: vec![1.0; virt_w],
-            noise_lut,
+            noise_pos,
+            noise_neg,
             texture: Vec::new(),
+            colour_lut: vec![[0; 3]; 4096],
             texture_contrast: f64::NAN,
             shade_fixed: vec![256; virt_w],
-            rng: NoiseRng::new(seed, stream::CAMERA),
+            near_edges: Vec::new(),
+            near_obstacles: Vec::new(),
+            near_shadows: Vec::new(),
+            rng,
+            frame_no: 0,
             frame: vec![0; w * h * 3],
         }
     }
@@ -383,35 +435,95 @@ impl CameraRenderer {
                 })
                 .collect();
         }
-        let bases = [ground.rgb, track.rgb, OBSTACLE_RGB, TRUNK_RGB];
         // 256 = gain 1; at most 64 (everything saturates long before).
         let gain_fixed = (gain.clamp(0.0, 64.0) * 256.0) as u64;
+        // Per class: base colour × gain (fixed point), and which texture half it uses.
+        let bases = [ground.rgb, track.rgb, OBSTACLE_RGB, TRUNK_RGB]
+            .map(|rgb| rgb.map(|v| v as u64 * gain_fixed));
+        // Tape is smoother than soil: half the texture.
+        let texture_of = |class: usize, m: u64| {
+            if class == Class::Track as usize {
+                (m + 256) >> 1
+            } else {
+                m
+            }
+        };
+        // Pixel colour: base × gain × texture × shade (fixed point), saturated.
+        let colour = |class: usize, m: u64, shade: u64| {
+            let k = texture_of(class, m) * shade;
+            bases[class].map(|b| ((b * k) >> 24).min(255) as u8)
+        };
+        for (i, e) in self.colour_lut.iter_mut().enumerate() {
+            *e = colour(i >> 10, (i & 1023) as u64, 256);
+        }
         let gain = gain.max(0.0) as f32;
+        let horizon = HORIZON_RGB.map(|v| (v as f32 * gain).min(255.0) as u8);
+        // Cull once per frame to what lies near the frame's ground footprint.
+        let (mut bx0, mut bx1, mut by0, mut by1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for geom in self.rows.iter().flatten() {
+            let a = to_world(geom.p0);
+            let b = rot(geom.du);
+            let e = [a[0] + b[0] * (w - 1) as f64, a[1] + b[1] * (w - 1) as f64];
+            bx0 = bx0.min(a[0].min(e[0]));
+            bx1 = bx1.max(a[0].max(e[0]));
+            by0 = by0.min(a[1].min(e[1]));
+            by1 = by1.max(a[1].max(e[1]));
+        }
+        let near = |p: [f64; 2], q: [f64; 2], pad: f64| {
+            p[0].max(q[0]) >= bx0 - pad
+                && p[0].min(q[0]) <= bx1 + pad
+                && p[1].max(q[1]) >= by0 - pad
+                && p[1].min(q[1]) <= by1 + pad
+        };
+        self.near_edges.clear();
+        self.near_edges
+            .extend((0..pts.len() - 1).filter(|&k| near(pts[k], pts[k + 1], half)));
+        self.near_obstacles.clear();
+        self.near_obstacles.extend(
+            world
+                .obstacles
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| o.diameter_m().is_some_and(|d| near(o.center, o.center, 0.5 * d)))
+                .map(|(i, _)| i),
+        );
+        self.near_shadows.clear();
+        self.near_shadows.extend(
+            world
+                .shadows
+                .iter()
+                .enumerate()
+                .filter(|(_, sh)| near(sh.center, sh.center, sh.radius_m))
+                .map(|(i, _)| i),
+        );
+        let scale = 4_294_967_296.0 / cell;
+        // Fixed-point texture coordinates wrap modulo 2^64; only bits 32..40 are used.
+        let to_fixed = |v: f64| (v * scale).rem_euclid(1_099_511_627_776.0) as u64;
+        let to_step = |v: f64| (v * scale) as i64 as u64;
         for r in 0..self.virt_h {
             let out = &mut self.virt[r * w * 3..(r + 1) * w * 3];
             let Some(geom) = self.rows[r] else {
                 for px in out.chunks_exact_mut(3) {
-                    px.copy_from_slice(&HORIZON_RGB.map(|v| (v as f32 * gain).min(255.0) as u8));
+                    px.copy_from_slice(&horizon);
                 }
                 continue;
             };
             let a = to_world(geom.p0);
             let b = rot(geom.du);
             let e = [a[0] + b[0] * (w - 1) as f64, a[1] + b[1] * (w - 1) as f64];
-            let (bx0, bx1) = (a[0].min(e[0]), a[0].max(e[0]));
-            let (by0, by1) = (a[1].min(e[1]), a[1].max(e[1]));
-            let near = |p: [f64; 2], q: [f64; 2], pad: f64| {
-                p[0].max(q[0]) >= bx0 - pad
-                    && p[0].min(q[0]) <= bx1 + pad
-                    && p[1].max(q[1]) >= by0 - pad
-                    && p[1].min(q[1]) <= by1 + pad
+            let (rx0, rx1) = (a[0].min(e[0]), a[0].max(e[0]));
+            let (ry0, ry1) = (a[1].min(e[1]), a[1].max(e[1]));
+            let near_row = |p: [f64; 2], q: [f64; 2], pad: f64| {
+                p[0].max(q[0]) >= rx0 - pad
+                    && p[0].min(q[0]) <= rx1 + pad
+                    && p[1].max(q[1]) >= ry0 - pad
+                    && p[1].min(q[1]) <= ry1 + pad
             };
             self.class_row.fill(Class::Ground as u8);
-            self.shade_row.fill(1.0);
             // Track band: one rectangle per edge, one disc per joint.
-            for k in 0..pts.len() - 1 {
+            for &k in &self.near_edges {
                 let (p, q) = (pts[k], pts[k + 1]);
-                if !near(p, q, half) {
+                if !near_row(p, q, half) {
                     continue;
                 }
                 let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
@@ -432,9 +544,10 @@ impl CameraRenderer {
                     self.class_row[lo..hi].fill(Class::Track as u8);
                 }
             }
-            for o in &world.obstacles {
+            for &i in &self.near_obstacles {
+                let o = &world.obstacles[i];
                 let Some(d) = o.diameter_m() else { continue };
-                if !near(o.center, o.center, 0.5 * d) {
+                if !near_row(o.center, o.center, 0.5 * d) {
                     continue;
                 }
                 if let Some(iv) = disc_interval(a, b, o.center, 0.5 * d) {
@@ -447,63 +560,87 @@ impl CameraRenderer {
                     self.class_row[lo..hi].fill(cls as u8);
                 }
             }
-            for sh in &world.shadows {
-                if !near(sh.center, sh.center, sh.radius_m) {
+            // Shaded columns [slo, shi): only there do shade_row and shade_fixed differ from 1.
+            let (mut slo, mut shi) = (w, 0);
+            for &i in &self.near_shadows {
+                let sh = &world.shadows[i];
+                if !near_row(sh.center, sh.center, sh.radius_m) {
                     continue;
                 }
                 if let Some(iv) = disc_interval(a, b, sh.center, sh.radius_m) {
                     let (lo, hi) = columns(iv, w);
+                    if lo < hi {
+                        (slo, shi) = (slo.min(lo), shi.max(hi));
+                    }
                     for v in &mut self.shade_row[lo..hi] {
                         *v *= sh.brightness as f32;
                     }
                 }
             }
-            for (f, v) in self.shade_fixed.iter_mut().zip(&self.shade_row) {
-                *f = (*v * 256.0) as u32;
+            if slo < shi {
+                for (f, v) in self.shade_fixed[slo..shi]
+                    .iter_mut()
+                    .zip(&mut self.shade_row[slo..shi])
+                {
+                    *f = (*v * 256.0) as u32;
+                    *v = 1.0;
+                }
             }
             // Texture cells along the row in 32.32 fixed point: the ground point is affine in u.
-            let scale = 4_294_967_296.0 / cell;
-            let (mut fx, mut fy) = ((a[0] * scale) as i128, (a[1] * scale) as i128);
-            let (dfx, dfy) = ((b[0] * scale) as i128, (b[1] * scale) as i128);
-            for (u, px) in out.chunks_exact_mut(3).enumerate() {
-                let ix = ((fx >> 32) as i64 & 255) as usize;
-                let iy = ((fy >> 32) as i64 & 255) as usize;
-                fx += dfx;
-                fy += dfy;
-                let class = self.class_row[u] as usize;
-                let mut m = self.texture[iy * 256 + ix] as u64;
-                if class == Class::Track as usize {
-                    // Tape is smoother than soil: half the texture.
-                    m = (m + 256) >> 1;
+            let (fx0, fy0) = (to_fixed(a[0]), to_fixed(a[1]));
+            let (dfx, dfy) = (to_step(b[0]), to_step(b[1]));
+            let cell_at = |u: usize| {
+                let fx = fx0.wrapping_add(dfx.wrapping_mul(u as u64));
+                let fy = fy0.wrapping_add(dfy.wrapping_mul(u as u64));
+                (fx, fy)
+            };
+            let texture: &[u16; 65536] = self.texture[..].try_into().expect("65536 cells");
+            let lut: &[[u8; 3]; 4096] = self.colour_lut[..].try_into().expect("4096 colours");
+            let (row, _) = out.as_chunks_mut::<3>();
+            // Unshaded columns: one table lookup each; shaded ones: the full product.
+            let (slo, shi) = (slo.min(shi), shi);
+            for (lo, hi, shaded) in [(0, slo, false), (slo, shi, true), (shi, w, false)] {
+                let (mut fx, mut fy) = cell_at(lo);
+                let cls = &self.class_row[lo..hi];
+                let shade = &self.shade_fixed[lo..hi];
+                for (k, (px, &class)) in row[lo..hi].iter_mut().zip(cls).enumerate() {
+                    let ix = (fx >> 32) as usize & 255;
+                    let iy = (fy >> 32) as usize & 255;
+                    fx = fx.wrapping_add(dfx);
+                    fy = fy.wrapping_add(dfy);
+                    let m = texture[iy << 8 | ix] as usize & 1023;
+                    let class = class as usize & 3;
+                    *px = if shaded {
+                        colour(class, m as u64, shade[k] as u64)
+                    } else {
+                        lut[class << 10 | m]
+                    };
                 }
-                let k = m * self.shade_fixed[u] as u64 * gain_fixed;
-                let base = &bases[class];
-                px[0] = ((base[0] as u64 * k) >> 24).min(255) as u8;
-                px[1] = ((base[1] as u64 * k) >> 24).min(255) as u8;
-                px[2] = ((base[2] as u64 * k) >> 24).min(255) as u8;
+            }
+            if slo < shi {
+                self.shade_fixed[slo..shi].fill(256);
             }
         }
         // Lens distortion (nearest neighbour).
-        for (i, px) in self.frame.chunks_exact_mut(3).enumerate() {
-            let src = self.remap[i];
-            if src == NO_SOURCE {
-                px.copy_from_slice(&[0, 0, 0]);
-            } else {
-                let j = src as usize * 3;
-                px.copy_from_slice(&self.virt[j..j + 3]);
-            }
+        let (virt, _) = self.virt.as_chunks::<3>();
+        let (frame, _) = self.frame.as_chunks_mut::<3>();
+        for (px, &src) in frame.iter_mut().zip(&self.remap) {
+            *px = virt[src as usize];
         }
-        // Noise: one random byte per channel, mapped through the N(0, σ²) quantile table.
-        if self.noise_sigma > 0.0 {
-            for chunk in self.frame.chunks_mut(8) {
-                let mut bits = self.rng.next_u64();
-                for b in chunk {
-                    let v = *b as i32 + self.noise_lut[(bits & 0xFF) as usize] as i32;
-                    *b = v.clamp(0, 255) as u8;
-                    bits >>= 8;
+        // Noise: each block adds a window of the table at an offset drawn for (frame, block).
+        if !self.noise_pos.is_empty() {
+            let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
+            for (block, out) in self.frame.chunks_mut(NOISE_BLOCK_BYTES).enumerate() {
+                let off = (self.rng.bits(self.frame_no << 32 | 1 << 31 | block as u64) % span)
+                    as usize;
+                let pos = &self.noise_pos[off..off + out.len()];
+                let neg = &self.noise_neg[off..off + out.len()];
+                for ((b, &p), &n) in out.iter_mut().zip(pos).zip(neg) {
+                    *b = b.saturating_add(p).saturating_sub(n);
                 }
             }
         }
+        self.frame_no += 1;
     }
 
     /// The robot-frame ground point seen at output pixel (u, v), through the same model.

@@ -16,7 +16,7 @@
 
 use super::robot::Pose2;
 use super::world::World;
-use crate::rng::{NoiseRng, stream};
+use crate::rng::{CounterRng, stream};
 use agrinav_controller::lidar::Scan;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
@@ -159,10 +159,19 @@ pub fn raw_to_ros(
 }
 
 /// The LiDAR sensor: settings, a noise stream and reusable buffers.
+///
+/// Cheap by construction: each obstacle is cast against only the beams whose angle interval
+/// meets its bounding circle, beam directions come from a table made once, and noise is a
+/// counter-based draw keyed by (turn, sample), taken only for samples that hit something (a
+/// sample that hits nothing is a no-return whatever its noise).
 #[derive(Debug, Clone)]
 pub struct Lidar {
     params: LidarParams,
-    rng: NoiseRng,
+    rng: CounterRng,
+    /// Turns taken so far (the noise counter's high part).
+    turn: u64,
+    /// (cos, sin) of π − θ_raw for each raw sample: its direction relative to the heading.
+    dirs: Vec<[f64; 2]>,
     /// Noise-free distance per raw (clockwise) sample; +∞ = nothing within range.
     truth_m: Vec<f64>,
     /// Raw sample as the device reports it (m; 0 = no return).
@@ -176,7 +185,14 @@ impl Lidar {
         let n = params.beams_per_turn as usize;
         Ok(Lidar {
             params,
-            rng: NoiseRng::new(seed, stream::LIDAR),
+            rng: CounterRng::new(seed, stream::LIDAR),
+            turn: 0,
+            dirs: (0..n)
+                .map(|i| {
+                    let (s, c) = (PI - i as f64 * TAU / n as f64).sin_cos();
+                    [c, s]
+                })
+                .collect(),
             truth_m: vec![f64::INFINITY; n],
             raw_m: vec![0.0; n],
         })
@@ -211,6 +227,7 @@ impl Lidar {
         let sensor = self.sensor_pose(robot);
         let origin = [sensor.x_m, sensor.y_m];
         let max_m = self.params.range_max_m;
+        let (hs, hc) = sensor.heading_rad.sin_cos();
         self.truth_m.fill(f64::INFINITY);
         for o in &world.obstacles {
             let (dx, dy) = (o.center[0] - origin[0], o.center[1] - origin[1]);
@@ -235,9 +252,9 @@ impl Lidar {
             };
             for k in 0..count {
                 let i = (first + k) % n;
-                let dir_angle = sensor.heading_rad + PI - i as f64 * inc;
-                let (s, c) = dir_angle.sin_cos();
-                if let Some(t) = o.cast_ray(origin, [c, s], max_m)
+                let [dc, ds] = self.dirs[i];
+                let dir = [hc * dc - hs * ds, hs * dc + hc * ds];
+                if let Some(t) = o.cast_ray(origin, dir, max_m)
                     && t < self.truth_m[i]
                 {
                     self.truth_m[i] = t;
@@ -245,20 +262,28 @@ impl Lidar {
             }
         }
         let p = &self.params;
-        for i in 0..n {
-            // Draw both numbers for every sample, hit or not, so that the noise a sample gets
-            // does not depend on what the other samples hit.
-            let drop = self.rng.bernoulli(p.dropout_prob);
-            let noise = self.rng.gaussian() * p.range_sigma_m;
-            let t = self.truth_m[i];
-            let measured = t + noise;
-            self.raw_m[i] =
-                if drop || !t.is_finite() || measured < p.range_min_m || measured > p.range_max_m {
-                    0.0
-                } else {
-                    // Dense capsules carry whole millimetres.
-                    ((measured * 1000.0).round() / 1000.0) as f32
-                };
+        // Noise counters: two per sample (dropout, range), 2^18 samples per turn.
+        let base = self.turn << 19;
+        self.turn += 1;
+        let drop_below = (p.dropout_prob * 2f64.powi(64)).min(u64::MAX as f64) as u64;
+        for (i, (&t, raw)) in self.truth_m.iter().zip(&mut self.raw_m).enumerate() {
+            *raw = 0.0;
+            if !t.is_finite() {
+                continue;
+            }
+            let c = base | (i as u64) << 1;
+            if p.dropout_prob >= 1.0 || self.rng.bits(c) < drop_below {
+                continue;
+            }
+            let measured = if p.range_sigma_m > 0.0 {
+                t + self.rng.gaussian(c | 1) * p.range_sigma_m
+            } else {
+                t
+            };
+            if measured >= p.range_min_m && measured <= p.range_max_m {
+                // Dense capsules carry whole millimetres.
+                *raw = ((measured * 1000.0).round() / 1000.0) as f32;
+            }
         }
         raw_to_ros(
             &self.raw_m,
