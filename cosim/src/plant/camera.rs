@@ -484,7 +484,10 @@ impl CameraRenderer {
                 .obstacles
                 .iter()
                 .enumerate()
-                .filter(|(_, o)| o.diameter_m().is_some_and(|d| near(o.center, o.center, 0.5 * d)))
+                .filter(|(_, o)| {
+                    o.diameter_m()
+                        .is_some_and(|d| near(o.center, o.center, 0.5 * d))
+                })
                 .map(|(i, _)| i),
         );
         self.near_shadows.clear();
@@ -631,8 +634,8 @@ impl CameraRenderer {
         if !self.noise_pos.is_empty() {
             let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
             for (block, out) in self.frame.chunks_mut(NOISE_BLOCK_BYTES).enumerate() {
-                let off = (self.rng.bits(self.frame_no << 32 | 1 << 31 | block as u64) % span)
-                    as usize;
+                let off =
+                    (self.rng.bits(self.frame_no << 32 | 1 << 31 | block as u64) % span) as usize;
                 let pos = &self.noise_pos[off..off + out.len()];
                 let neg = &self.noise_neg[off..off + out.len()];
                 for ((b, &p), &n) in out.iter_mut().zip(pos).zip(neg) {
@@ -795,6 +798,12 @@ mod tests {
             r.render(&world(), Pose2::default(), 1.0);
             r.frame_bytes().to_vec()
         };
+        // Each frame draws new noise.
+        let mut r = CameraRenderer::new(m, 4.0, 5);
+        r.render(&world(), Pose2::default(), 1.0);
+        let first = r.frame_bytes().to_vec();
+        r.render(&world(), Pose2::default(), 1.0);
+        assert_ne!(first, r.frame_bytes());
         let clean = render(1, 0.0);
         let a = render(5, 4.0);
         assert_eq!(a, render(5, 4.0));

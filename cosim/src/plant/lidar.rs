@@ -428,6 +428,45 @@ mod tests {
         assert!((rms - 0.02).abs() < 0.003, "{rms}");
     }
 
+    /// Noise is drawn per (turn, sample): an extra obstacle changes only the samples it hits,
+    /// and the next turn draws new noise.
+    #[test]
+    fn a_samples_noise_does_not_depend_on_other_samples() {
+        let wall = Obstacle::polygon(
+            ObstacleKind::Block,
+            &[[-5.0, -5.0], [5.0, -5.0], [5.0, -4.0], [-5.0, -4.0]],
+        )
+        .unwrap();
+        let tube = Obstacle::cylinder(ObstacleKind::Obstacle, [2.0, 0.0], 0.2).unwrap();
+        let p = LidarParams {
+            range_sigma_m: 0.02,
+            dropout_prob: 0.1,
+            ..LidarParams::default()
+        };
+        let take = |w: &World, turns: usize| {
+            let mut l = Lidar::new(p.clone(), 3).unwrap();
+            let mut s = Scan::default();
+            for k in 0..turns {
+                l.scan(w, Pose2::default(), k as i64, &mut s);
+            }
+            s
+        };
+        let (a, b) = (
+            take(&world(vec![wall.clone()]), 1),
+            take(&world(vec![wall.clone(), tube]), 1),
+        );
+        let mut same = 0;
+        for (ra, rb) in a.ranges_m.iter().zip(&b.ranges_m) {
+            if rb.is_finite() && (rb - 1.9).abs() < 0.2 {
+                continue; // a sample on the tube
+            }
+            assert_eq!(ra.to_bits(), rb.to_bits());
+            same += ra.is_finite() as usize;
+        }
+        assert!(same > 500, "{same}");
+        assert_ne!(a.ranges_m, take(&world(vec![wall]), 2).ranges_m);
+    }
+
     #[test]
     fn out_of_range_is_no_return() {
         let w = world(vec![
