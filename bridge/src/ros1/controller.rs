@@ -1,9 +1,11 @@
 //! [`Brain`] over agrinav's controller: node inputs -> `step::Inputs`, `Outputs` -> node outputs.
 
 use super::convert::ObstacleMarker;
-use super::node::{Brain, StepIn, StepOut};
+use super::node::{Brain, MaskView, StepIn, StepOut};
 use agrinav_controller::Config;
-use agrinav_controller::step::{Controller, Inputs, Odometry, Outputs, ScanInput, SensorPose};
+use agrinav_controller::step::{
+    Controller, InputFaults, Inputs, Odometry, Outputs, ScanInput, SensorPose,
+};
 
 /// The controller as the ROS node steps it.
 #[derive(Debug)]
@@ -51,9 +53,30 @@ impl ControllerBrain {
             linear_mps: self.out.v_mps,
             angular_radps: self.out.omega_radps,
             obstacles: &self.obstacles,
-            mask: None,
+            mask: self.fresh_mask(inputs),
             status: serde_json::to_value(&self.out).unwrap_or(serde_json::Value::Null),
         }
+    }
+}
+
+impl ControllerBrain {
+    /// The controller's eroded track mask, when this step's frame went through the vision
+    /// pipeline (not refused as malformed, from the future, or skipped on backwards time).
+    fn fresh_mask(&self, inputs: &Inputs<'_>) -> Option<MaskView<'_>> {
+        let skipped = InputFaults(
+            InputFaults::CAMERA_INVALID.0
+                | InputFaults::STAMP_IN_FUTURE.0
+                | InputFaults::TIME_BACKWARDS.0,
+        );
+        if inputs.frame.is_none() || self.out.faults.intersects(skipped) {
+            return None;
+        }
+        let (width, height, data) = self.controller.track_mask()?;
+        Some(MaskView {
+            width,
+            height,
+            data,
+        })
     }
 }
 
@@ -72,5 +95,62 @@ impl Brain for ControllerBrain {
             }),
         };
         self.step_inputs(&inputs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agrinav_controller::pipeline::vision::packed_frame;
+    use agrinav_controller::vision::frame::PixelFormat;
+
+    /// A green band (columns 24..40 of 64) on brown soil, rgb8.
+    fn band() -> Vec<u8> {
+        let (w, h) = (64usize, 48usize);
+        let mut px = Vec::with_capacity(w * h * 3);
+        for _ in 0..h {
+            for x in 0..w {
+                px.extend_from_slice(if (24..40).contains(&x) {
+                    &[40, 170, 60]
+                } else {
+                    &[120, 90, 60]
+                });
+            }
+        }
+        px
+    }
+
+    #[test]
+    fn mask_comes_with_the_step_that_processed_a_frame_only() {
+        let mut brain = ControllerBrain::new(Config::default(), None).unwrap();
+        let px = band();
+        let frame = packed_frame(64, 48, PixelFormat::Rgb8, &px);
+        let with = Inputs {
+            time_us: 0,
+            scan: None,
+            frame: Some(frame),
+            odometry: None,
+        };
+        let out = brain.step_inputs(&with);
+        let mask = out.mask.expect("a mask for the step with a frame");
+        assert_eq!(
+            (mask.width, mask.height, mask.data.len()),
+            (64, 48, 64 * 48)
+        );
+        let row = &mask.data[20 * 64..21 * 64];
+        assert!(row[..24].iter().chain(&row[40..]).all(|&m| m == 0));
+        assert!(row[28..36].iter().all(|&m| m == 1), "{row:?}");
+        let without = Inputs {
+            time_us: 100_000,
+            frame: None,
+            ..with
+        };
+        assert!(brain.step_inputs(&without).mask.is_none());
+        let bad = Inputs {
+            time_us: 200_000,
+            frame: Some(packed_frame(64, 48, PixelFormat::Rgb8, &px[..10])),
+            ..with
+        };
+        assert!(brain.step_inputs(&bad).mask.is_none());
     }
 }
