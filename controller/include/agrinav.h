@@ -375,6 +375,17 @@ AgrinavStatus agrinav_step(struct AgrinavController *ctrl,
                            const struct AgrinavInputs *inputs,
                            struct AgrinavOutputs *outputs);
 
+// Runs the vision pipeline on `frame` now, between steps, and hands its result to the next
+// `agrinav_step` as if the frame had been in that step's inputs (same checks, faults and
+// outputs): call it when a frame arrives so that the step a scan triggers does only the LiDAR
+// work. A later frame replaces an unstepped one; a step with its own frame discards it. The
+// pixels are not kept: `frame->data` need only live for the call.
+//
+// # Safety
+// `ctrl` as for `agrinav_destroy`; `frame` valid for reads, its `data` for `data_len` bytes.
+AgrinavStatus agrinav_prepare_frame(struct AgrinavController *ctrl,
+                                    const struct AgrinavFrame *frame);
+
 // Copies the latest step's obstacles into `buf` (capacity `capacity`), writing the number
 // available to `*count`. With fewer slots than obstacles the first `capacity` are written and
 // `AGRINAV_STATUS_BUFFER_TOO_SMALL` returned. `buf` may be NULL when `capacity` is 0.

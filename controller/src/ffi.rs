@@ -616,6 +616,37 @@ unsafe fn opt_ref<'a, T>(p: *const T) -> Result<Option<&'a T>, AgrinavStatus> {
     Ok(Some(unsafe { &*p }))
 }
 
+/// Checks a C frame and borrows it as a [`FrameView`].
+///
+/// # Safety
+/// `f.data` valid for `f.data_len` reads for the returned view's lifetime.
+unsafe fn convert_frame(f: &AgrinavFrame) -> Result<FrameView<'_>, AgrinavStatus> {
+    let format = pixel_format_from_code(f.pixel_format).ok_or(AgrinavStatus::InvalidArgument)?;
+    if f.data_len > AGRINAV_MAX_FRAME_BYTES {
+        return Err(AgrinavStatus::TooLarge);
+    }
+    let need = (f.height as usize)
+        .checked_sub(1)
+        .and_then(|h| h.checked_mul(f.stride_bytes))
+        .and_then(|n| n.checked_add(f.width as usize * format.bytes_per_pixel()));
+    match need {
+        Some(n) if n > AGRINAV_MAX_FRAME_BYTES => return Err(AgrinavStatus::TooLarge),
+        Some(n) if n > f.data_len => return Err(AgrinavStatus::InvalidArgument),
+        None if f.height > 0 => return Err(AgrinavStatus::TooLarge),
+        _ => {}
+    }
+    // SAFETY: forwarded caller's contract.
+    let data = unsafe { slice(f.data, f.data_len, AGRINAV_MAX_FRAME_BYTES) }?;
+    Ok(FrameView {
+        stamp_us: f.stamp_us,
+        width: f.width,
+        height: f.height,
+        stride_bytes: f.stride_bytes,
+        format,
+        data,
+    })
+}
+
 /// Converts C inputs into the Rust step inputs, refusing contract violations.
 ///
 /// # Safety
@@ -657,33 +688,8 @@ unsafe fn convert_inputs<'a>(inp: &'a AgrinavInputs) -> Result<Inputs<'a>, Agrin
     // SAFETY: forwarded caller's contract.
     let frame = match unsafe { opt_ref(inp.frame) }? {
         None => None,
-        Some(f) => {
-            let format =
-                pixel_format_from_code(f.pixel_format).ok_or(AgrinavStatus::InvalidArgument)?;
-            if f.data_len > AGRINAV_MAX_FRAME_BYTES {
-                return Err(AgrinavStatus::TooLarge);
-            }
-            let need = (f.height as usize)
-                .checked_sub(1)
-                .and_then(|h| h.checked_mul(f.stride_bytes))
-                .and_then(|n| n.checked_add(f.width as usize * format.bytes_per_pixel()));
-            match need {
-                Some(n) if n > AGRINAV_MAX_FRAME_BYTES => return Err(AgrinavStatus::TooLarge),
-                Some(n) if n > f.data_len => return Err(AgrinavStatus::InvalidArgument),
-                None if f.height > 0 => return Err(AgrinavStatus::TooLarge),
-                _ => {}
-            }
-            // SAFETY: forwarded caller's contract.
-            let data = unsafe { slice(f.data, f.data_len, AGRINAV_MAX_FRAME_BYTES) }?;
-            Some(FrameView {
-                stamp_us: f.stamp_us,
-                width: f.width,
-                height: f.height,
-                stride_bytes: f.stride_bytes,
-                format,
-                data,
-            })
-        }
+        // SAFETY: forwarded caller's contract.
+        Some(f) => Some(unsafe { convert_frame(f) }?),
     };
     // SAFETY: forwarded caller's contract.
     let odometry = unsafe { opt_ref(inp.odometry) }?.map(|o| Odometry {
@@ -773,6 +779,46 @@ pub unsafe extern "C" fn agrinav_step(
         h.poisoned = false;
         // SAFETY: non-null, aligned, writable by the caller's contract.
         unsafe { outputs.write(c_outputs(&h.out)) };
+        AgrinavStatus::Ok
+    })
+}
+
+/// Runs the vision pipeline on `frame` now, between steps, and hands its result to the next
+/// `agrinav_step` as if the frame had been in that step's inputs (same checks, faults and
+/// outputs): call it when a frame arrives so that the step a scan triggers does only the LiDAR
+/// work. A later frame replaces an unstepped one; a step with its own frame discards it. The
+/// pixels are not kept: `frame->data` need only live for the call.
+///
+/// # Safety
+/// `ctrl` as for `agrinav_destroy`; `frame` valid for reads, its `data` for `data_len` bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn agrinav_prepare_frame(
+    ctrl: *mut AgrinavController,
+    frame: *const AgrinavFrame,
+) -> AgrinavStatus {
+    guard(|| {
+        // SAFETY: forwarded caller's contract.
+        let h = match unsafe { handle(ctrl) } {
+            Ok(h) => h,
+            Err(e) => return e,
+        };
+        if frame.is_null() {
+            return AgrinavStatus::NullPointer;
+        }
+        if !aligned(frame) {
+            return AgrinavStatus::Misaligned;
+        }
+        // SAFETY: non-null, aligned, readable by the caller's contract.
+        let view = match unsafe { convert_frame(&*frame) } {
+            Ok(v) => v,
+            Err(e) => return e,
+        };
+        let Some(c) = h.ctrl.as_mut() else {
+            return AgrinavStatus::InvalidHandle;
+        };
+        h.poisoned = true;
+        c.prepare_frame(&view);
+        h.poisoned = false;
         AgrinavStatus::Ok
     })
 }

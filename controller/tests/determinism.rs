@@ -92,4 +92,8 @@ fn frames_prepared_between_steps_give_the_same_bytes_as_frames_in_the_inputs() {
         out.write_canonical_line(&mut text);
     }
     assert!(text == first, "prepared frames change the outputs");
+    // The same through the C ABI's agrinav_prepare_frame.
+    let abi = common::abi::Abi::load();
+    let c = common::abi::c_lines_with(&abi, "", &steps, true);
+    assert!(c == first, "C ABI prepared frames change the outputs");
 }

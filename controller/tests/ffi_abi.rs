@@ -287,3 +287,61 @@ fn reset_through_the_abi_replays_like_new() {
         assert_eq!(a.split(" obs=").next(), b.split(" obs=").next());
     }
 }
+
+#[test]
+fn prepare_frame_refuses_misuse_and_leaves_nothing_pending() {
+    let abi = Abi::load();
+    let h = abi.new_controller("").unwrap();
+    let st = one_step();
+    let c = CStep::new(&st, 0);
+    let frame = c.frame.expect("step 0 has a frame");
+    // SAFETY: every pointer is valid or exactly the violation under test.
+    unsafe {
+        assert_eq!(
+            (abi.prepare_frame)(h, std::ptr::null()),
+            AgrinavStatus::NullPointer
+        );
+        assert_eq!(
+            (abi.prepare_frame)(std::ptr::null_mut(), &frame),
+            AgrinavStatus::NullPointer
+        );
+        let bad_format = AgrinavFrame {
+            pixel_format: 99,
+            ..frame
+        };
+        assert_eq!(
+            (abi.prepare_frame)(h, &bad_format),
+            AgrinavStatus::InvalidArgument
+        );
+        let truncated = AgrinavFrame {
+            data_len: frame.data_len / 2,
+            ..frame
+        };
+        assert_eq!(
+            (abi.prepare_frame)(h, &truncated),
+            AgrinavStatus::InvalidArgument
+        );
+    }
+    // Nothing was accepted: a frame-less step sees no camera at all.
+    let mut inputs = c.inputs();
+    inputs.frame = std::ptr::null();
+    let mut out = AgrinavOutputs::default();
+    // SAFETY: live handle, valid inputs and outputs.
+    assert_eq!(
+        unsafe { (abi.step)(h, &inputs, &mut out) },
+        AgrinavStatus::Ok
+    );
+    assert_ne!(out.faults & AGRINAV_FAULT_CAMERA_MISSING, 0);
+    // A good frame prepared now reaches the next step.
+    // SAFETY: live handle, frame pointing into `c`.
+    assert_eq!(unsafe { (abi.prepare_frame)(h, &frame) }, AgrinavStatus::Ok);
+    inputs.time_us += 100_000;
+    // SAFETY: as above.
+    assert_eq!(
+        unsafe { (abi.step)(h, &inputs, &mut out) },
+        AgrinavStatus::Ok
+    );
+    assert_eq!(out.faults & AGRINAV_FAULT_CAMERA_MISSING, 0);
+    // SAFETY: live handle, destroyed once.
+    assert_eq!(unsafe { (abi.destroy)(h) }, AgrinavStatus::Ok);
+}

@@ -19,6 +19,8 @@ type Step = unsafe extern "C" fn(
     *const AgrinavInputs,
     *mut AgrinavOutputs,
 ) -> AgrinavStatus;
+type PrepareFrame =
+    unsafe extern "C" fn(*mut AgrinavController, *const AgrinavFrame) -> AgrinavStatus;
 type Obstacles = unsafe extern "C" fn(
     *const AgrinavController,
     *mut AgrinavObstacle,
@@ -42,6 +44,7 @@ pub struct Abi {
     pub destroy: Handle,
     pub reset: Handle,
     pub step: Step,
+    pub prepare_frame: PrepareFrame,
     pub obstacles: Obstacles,
     pub intervals: Intervals,
 }
@@ -67,6 +70,7 @@ impl Abi {
             destroy: sym!(b"agrinav_destroy"),
             reset: sym!(b"agrinav_reset"),
             step: sym!(b"agrinav_step"),
+            prepare_frame: sym!(b"agrinav_prepare_frame"),
             obstacles: sym!(b"agrinav_obstacles"),
             intervals: sym!(b"agrinav_intervals"),
             _lib: lib,
@@ -222,13 +226,25 @@ pub fn canonical_line(
 
 /// Replays `steps` through the C ABI, returning the canonical lines.
 pub fn c_lines(abi: &Abi, toml: &str, steps: &[RecordedStep]) -> String {
+    c_lines_with(abi, toml, steps, false)
+}
+
+/// As [`c_lines`]; with `prepare`, each frame goes through `agrinav_prepare_frame` before its
+/// step instead of in the step's inputs.
+pub fn c_lines_with(abi: &Abi, toml: &str, steps: &[RecordedStep], prepare: bool) -> String {
     let h = abi.new_controller(toml).expect("config accepted");
     let mut text = String::new();
     let mut obs = vec![AgrinavObstacle::default(); 64];
     let mut iv = vec![AgrinavInterval::default(); 64];
     for st in steps {
         let c = CStep::new(st, 0);
-        let inputs = c.inputs();
+        let mut inputs = c.inputs();
+        if prepare && !inputs.frame.is_null() {
+            // SAFETY: live handle, frame pointing into `c` (alive).
+            let s = unsafe { (abi.prepare_frame)(h, inputs.frame) };
+            assert_eq!(s, AgrinavStatus::Ok, "prepare at {}", st.time_us);
+            inputs.frame = std::ptr::null();
+        }
         let mut out = AgrinavOutputs::default();
         // SAFETY: live handle, inputs pointing into `c` (alive), writable outputs.
         let s = unsafe { (abi.step)(h, &inputs, &mut out) };
