@@ -78,6 +78,14 @@ struct Frame {
 }
 
 impl Frame {
+    /// The finite points of a series, projected to pixels (both backends draw these).
+    fn finite_px<'a>(&'a self, points: &'a [[f64; 2]]) -> impl Iterator<Item = [f64; 2]> + 'a {
+        points
+            .iter()
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+            .map(|p| self.px(*p))
+    }
+
     fn px(&self, p: [f64; 2]) -> [f64; 2] {
         let pw = self.w - MARGIN_L - MARGIN_R;
         let ph = self.h - MARGIN_T - MARGIN_B;
@@ -247,12 +255,7 @@ impl Figure {
                     label,
                 } => {
                     let mut d = String::new();
-                    for (i, p) in points
-                        .iter()
-                        .filter(|p| p[0].is_finite() && p[1].is_finite())
-                        .enumerate()
-                    {
-                        let q = f.px(*p);
+                    for (i, q) in f.finite_px(points).enumerate() {
                         let _ = write!(
                             d,
                             "{}{:.2},{:.2} ",
@@ -443,12 +446,7 @@ impl Figure {
                     ..
                 } => {
                     let mut pb = PathBuilder::new();
-                    for (i, p) in points
-                        .iter()
-                        .filter(|p| p[0].is_finite() && p[1].is_finite())
-                        .enumerate()
-                    {
-                        let q = f.px(*p);
+                    for (i, q) in f.finite_px(points).enumerate() {
                         if i == 0 {
                             pb.move_to(q[0] as f32, q[1] as f32);
                         } else {
