@@ -5,7 +5,9 @@
 //! `cargo bench -p agrinav-cosim --bench cosim_speed` (prints a Markdown table). Set
 //! `COSIM_BENCH_SIM_S` to change the simulated seconds per case (default 20). Set
 //! `COSIM_BENCH_ONLY=sensors` to time only the sensor models (e.g. under
-//! `valgrind --tool=callgrind`), with `COSIM_BENCH_REPS` calls each (default 200).
+//! `valgrind --tool=callgrind`), with `COSIM_BENCH_REPS` calls each (default 200), or
+//! `COSIM_BENCH_ONLY=<scenario>:camera` / `<scenario>:lidar` to run one end-to-end case alone
+//! (for profiling one case).
 
 use agrinav_controller::lidar::Scan;
 use agrinav_cosim::plant::camera::CameraRenderer;
@@ -42,6 +44,19 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(200);
+    if let Some((name, sensors)) = std::env::var("COSIM_BENCH_ONLY")
+        .ok()
+        .as_deref()
+        .and_then(|v| v.split_once(':'))
+    {
+        let ov = match sensors {
+            "lidar" => vec!["camera.enabled=false".to_string()],
+            _ => vec![],
+        };
+        let (rate, ms) = sim_rate(name, &ov, sim_s);
+        println!("| {name} | {sensors} | {rate:.0} | {ms:.2} |");
+        return;
+    }
     if !sensors_only {
         scenario_tables(sim_s);
     }
