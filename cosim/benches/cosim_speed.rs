@@ -7,10 +7,11 @@
 //! `COSIM_BENCH_ONLY=sensors` to time only the sensor models (e.g. under
 //! `valgrind --tool=callgrind`), with `COSIM_BENCH_REPS` calls each (default 200), or
 //! `COSIM_BENCH_ONLY=<scenario>:camera` / `<scenario>:lidar` to run one end-to-end case alone
-//! (for profiling one case).
+//! (for profiling one case). `COSIM_BENCH_CAMERA_THREADS=1,2` (the default) lists the camera
+//! render thread counts timed.
 
 use agrinav_controller::lidar::Scan;
-use agrinav_cosim::plant::camera::CameraRenderer;
+use agrinav_cosim::plant::camera::{CameraRenderer, lens_map};
 use agrinav_cosim::plant::lidar::Lidar;
 use agrinav_cosim::plant::robot::Pose2;
 use agrinav_cosim::scenario::{BUILTIN, Scenario};
@@ -120,12 +121,36 @@ fn sensor_models(n: i64) {
         .model()
         .expect("camera")
         .scaled_to(640, 480);
-    let mut cam = CameraRenderer::new(model, sc.camera.noise_sigma, 1);
+    // Construction (the lens map) against the exact per-pixel inverse it replaces.
     let t0 = Instant::now();
-    for _ in 0..n {
+    let exact = lens_map::lens_map_exact(&model);
+    let exact_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t0 = Instant::now();
+    let fast = lens_map::lens_map(&model);
+    let fast_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let same = fast == exact;
+    let t0 = Instant::now();
+    let cam = CameraRenderer::new(model, sc.camera.noise_sigma, 1);
+    let new_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let mut cam_us = Vec::new();
+    let mut sums = Vec::new();
+    let thread_counts: Vec<usize> = std::env::var("COSIM_BENCH_CAMERA_THREADS")
+        .unwrap_or_else(|_| "1,2".into())
+        .split(',')
+        .filter_map(|t| t.trim().parse().ok())
+        .collect();
+    for &threads in &thread_counts {
+        let mut cam = cam.clone();
+        cam.set_threads(threads);
+        // Warm-up (first touch of the buffers, thread start-up paths).
         cam.render(&world, pose, 1.0);
+        let t0 = Instant::now();
+        for _ in 0..n {
+            cam.render(&world, pose, 1.0);
+        }
+        cam_us.push(t0.elapsed().as_secs_f64() / n as f64 * 1e6);
+        sums.push(frame_sum(cam.frame_bytes()));
     }
-    let cam_us = t0.elapsed().as_secs_f64() / n as f64 * 1e6;
     println!("\n### Sensor models alone (orchard world)\n");
     println!("| model | µs per call |");
     println!("|---|---:|");
@@ -133,8 +158,29 @@ fn sensor_models(n: i64) {
         "| LiDAR turn, 3200 beams, {} obstacles | {lidar_us:.0} |",
         world.obstacles.len()
     );
+    for (threads, us) in thread_counts.iter().zip(&cam_us) {
+        println!(
+            "| camera frame 640×480 RGB, {} shadows, {threads} thread(s) | {us:.0} |",
+            world.shadows.len()
+        );
+    }
+    println!("| `CameraRenderer::new` 640×480 | {:.0} |", new_ms * 1e3);
     println!(
-        "| camera frame 640×480 RGB, {} shadows | {cam_us:.0} |",
-        world.shadows.len()
+        "| lens map 640×480: fast | {:.0} |\n| lens map 640×480: exact per-pixel inverse | {:.0} |",
+        fast_ms * 1e3,
+        exact_ms * 1e3
     );
+    // The last frame of each thread count (the same frame number: equal sums expected).
+    let sums: Vec<String> = sums.iter().map(|s| format!("{s:016x}")).collect();
+    println!(
+        "\nlens maps equal: {same}; frame checksums ({thread_counts:?} threads): {}",
+        sums.join(" ")
+    );
+}
+
+/// FNV-1a of the frame bytes (to compare builds and thread counts).
+fn frame_sum(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
 }

@@ -31,6 +31,8 @@
 //! solids (the vision pipeline only looks for the track on the ground); there is no sky
 //! (rows at or above the horizon are flat grey).
 
+pub mod lens_map;
+
 use super::robot::Pose2;
 use super::world::{ObstacleKind, World};
 use crate::rng::{CounterRng, stream};
@@ -134,6 +136,41 @@ enum Class {
     Trunk = 3,
 }
 
+/// A run of output pixels whose sources are consecutive pixels of one virtual row.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    /// Virtual row ([`NO_SOURCE`]: pixels the lens map sends nowhere, drawn black).
+    row: u32,
+    /// First virtual column.
+    col: u32,
+    /// First output pixel, counted from the band's first pixel.
+    dst: u32,
+    /// Pixels in the run.
+    len: u32,
+}
+
+/// [`Run::row`] of pixels without a source.
+const NO_SOURCE: u32 = u32::MAX;
+
+/// One horizontal band of the output frame and what rendering it needs: the runs of its lens
+/// map, sorted by virtual row, and its row scratch. Bands are rendered independently (in
+/// parallel when there are several); every output pixel is coloured by the same code whichever
+/// band holds it, so the frame does not depend on the band count.
+#[derive(Debug, Clone)]
+struct Band {
+    /// Output rows `[row0, row1)`.
+    row0: usize,
+    row1: usize,
+    runs: Vec<Run>,
+    class_row: Vec<u8>,
+    /// Shadow brightness per column (1 outside the row's shaded range between rows).
+    shade_row: Vec<f32>,
+    /// `shade_row` in fixed point (256 = 1; 256 outside the shaded range between rows).
+    shade_fixed: Vec<u32>,
+    /// Columns where the current row's class or shade may change, sorted.
+    cuts: Vec<usize>,
+}
+
 /// The camera renderer, sized once for one camera model.
 #[derive(Debug, Clone)]
 pub struct CameraRenderer {
@@ -145,13 +182,10 @@ pub struct CameraRenderer {
     virt_h: usize,
     rows: Vec<Option<RowGeom>>,
     /// For each output pixel, the index of its source pixel in the virtual image (pixels the
-    /// lens map sends nowhere point at the black pixel after the virtual image).
+    /// lens map sends nowhere point at index `virt_w * virt_h`).
     remap: Vec<u32>,
-    /// The undistorted virtual image (RGB8), plus one black pixel.
-    virt: Vec<u8>,
-    class_row: Vec<u8>,
-    /// Shadow brightness per column (1 outside the row's shaded range between rows).
-    shade_row: Vec<f32>,
+    /// The frame split into row bands, one per render thread.
+    bands: Vec<Band>,
     /// Noise table as (positive part, negative part) byte pairs: a pixel byte `v` becomes
     /// `v.saturating_add(pos).saturating_sub(neg)`. Empty when σ = 0.
     noise_pos: Vec<u8>,
@@ -163,8 +197,6 @@ pub struct CameraRenderer {
     /// frame's gain: `colour_lut[c << 10 | m]` (rebuilt per frame, 4096 entries).
     colour_lut: Vec<[u8; 3]>,
     texture_contrast: f64,
-    /// `shade_row` in fixed point (256 = 1; 256 outside the shaded range between rows).
-    shade_fixed: Vec<u32>,
     /// Track edges, obstacles and shadows near the current frame's ground footprint.
     near_edges: Vec<usize>,
     near_obstacles: Vec<usize>,
@@ -173,6 +205,37 @@ pub struct CameraRenderer {
     /// Frames rendered so far (the noise counter's high part).
     frame_no: u64,
     frame: Vec<u8>,
+}
+
+/// What every band of one frame reads.
+struct FrameCtx<'a> {
+    world: &'a World,
+    /// Robot pose as (x, y, sin, cos of heading).
+    pose: [f64; 4],
+    half: f64,
+    pts: &'a [[f64; 2]],
+    near_edges: &'a [usize],
+    near_obstacles: &'a [usize],
+    near_shadows: &'a [usize],
+    rows: &'a [Option<RowGeom>],
+    virt_w: usize,
+    frame_w: usize,
+    texture: &'a [u16; 65536],
+    lut: &'a [[u8; 3]; 4096],
+    /// Per class: base colour × gain (fixed point).
+    bases: [[u64; 3]; 4],
+    horizon: [u8; 3],
+    /// Ground metres to 32.32 fixed-point texture cells.
+    scale: f64,
+    noise_pos: &'a [u8],
+    noise_neg: &'a [u8],
+    rng: CounterRng,
+    frame_no: u64,
+}
+
+/// Default render threads: the machine's parallelism, at most 2.
+fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
 }
 
 /// Column interval `[lo, hi]` (real) where `c0 + u·c1` lies in `[lo_v, hi_v]`.
@@ -290,29 +353,21 @@ impl CameraRenderer {
         let (w, h) = (model.width_px as usize, model.height_px as usize);
         let und = model.undistorted();
         // Where each output pixel's ray lands in the undistorted image.
-        let mut src = Vec::with_capacity(w * h);
+        let mut src = lens_map::lens_map(&model);
         let (mut umin, mut umax, mut vmin, mut vmax) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
         let margin = (w.max(h) / 2) as i64;
-        for v in 0..h {
-            for u in 0..w {
-                let s = model
-                    .pixel_to_normalized(u as f64, v as f64)
-                    .map(|(x, y)| und.normalized_to_pixel(x, y))
-                    .filter(|(uu, vv)| uu.is_finite() && vv.is_finite())
-                    .map(|(uu, vv)| (uu.round() as i64, vv.round() as i64))
-                    .filter(|(uu, vv)| {
-                        *uu >= -margin
-                            && *uu < w as i64 + margin
-                            && *vv >= -margin
-                            && *vv < h as i64 + margin
-                    });
-                if let Some((uu, vv)) = s {
-                    umin = umin.min(uu);
-                    umax = umax.max(uu);
-                    vmin = vmin.min(vv);
-                    vmax = vmax.max(vv);
-                }
-                src.push(s);
+        for s in &mut src {
+            *s = s.filter(|(uu, vv)| {
+                *uu >= -margin
+                    && *uu < w as i64 + margin
+                    && *vv >= -margin
+                    && *vv < h as i64 + margin
+            });
+            if let Some((uu, vv)) = *s {
+                umin = umin.min(uu);
+                umax = umax.max(uu);
+                vmin = vmin.min(vv);
+                vmax = vmax.max(vv);
             }
         }
         if umin > umax {
@@ -355,7 +410,7 @@ impl CameraRenderer {
         } else {
             (Vec::new(), Vec::new())
         };
-        CameraRenderer {
+        let mut r = CameraRenderer {
             model,
             virt_u0: umin,
             virt_v0: vmin,
@@ -363,22 +418,87 @@ impl CameraRenderer {
             virt_h,
             rows,
             remap,
-            virt: vec![0; (virt_w * virt_h + 1) * 3],
-            class_row: vec![0; virt_w],
-            shade_row: vec![1.0; virt_w],
+            bands: Vec::new(),
             noise_pos,
             noise_neg,
             texture: Vec::new(),
             colour_lut: vec![[0; 3]; 4096],
             texture_contrast: f64::NAN,
-            shade_fixed: vec![256; virt_w],
             near_edges: Vec::new(),
             near_obstacles: Vec::new(),
             near_shadows: Vec::new(),
             rng,
             frame_no: 0,
             frame: vec![0; w * h * 3],
-        }
+        };
+        r.set_threads(default_threads());
+        r
+    }
+
+    /// Renders with `threads` threads (at least 1, at most the frame height; 1 renders on the
+    /// calling thread). The frames do not depend on it.
+    pub fn set_threads(&mut self, threads: usize) {
+        let (w, h) = (self.model.width_px as usize, self.model.height_px as usize);
+        let n = threads.clamp(1, h);
+        let black = (self.virt_w * self.virt_h) as u32;
+        let (vw, vh) = (self.virt_w, self.virt_h);
+        self.bands = (0..n)
+            .map(|k| {
+                let (row0, row1) = (k * h / n, (k + 1) * h / n);
+                let src = &self.remap[row0 * w..row1 * w];
+                let mut runs: Vec<Run> = Vec::new();
+                for (i, &s) in src.iter().enumerate() {
+                    let (row, col) = if s == black {
+                        (NO_SOURCE, 0)
+                    } else {
+                        ((s as usize / vw) as u32, (s as usize % vw) as u32)
+                    };
+                    if let Some(last) = runs.last_mut()
+                        && i % w != 0
+                        && last.row == row
+                        && (row == NO_SOURCE || last.col + last.len == col)
+                    {
+                        last.len += 1;
+                        continue;
+                    }
+                    runs.push(Run {
+                        row,
+                        col,
+                        dst: i as u32,
+                        len: 1,
+                    });
+                }
+                // Counting sort by virtual row (no-source runs last), stable: by `dst` within.
+                let key = |r: &Run| (r.row as usize).min(vh);
+                let mut at = vec![0usize; vh + 2];
+                for r in &runs {
+                    at[key(r) + 1] += 1;
+                }
+                for i in 1..at.len() {
+                    at[i] += at[i - 1];
+                }
+                let mut sorted = runs.clone();
+                for r in &runs {
+                    sorted[at[key(r)]] = *r;
+                    at[key(r)] += 1;
+                }
+                let runs = sorted;
+                Band {
+                    row0,
+                    row1,
+                    runs,
+                    class_row: vec![0; vw],
+                    shade_row: vec![1.0; vw],
+                    shade_fixed: vec![256; vw],
+                    cuts: Vec::new(),
+                }
+            })
+            .collect();
+    }
+
+    /// Render threads in use.
+    pub fn threads(&self) -> usize {
+        self.bands.len()
     }
 
     /// The camera model frames are rendered with.
@@ -437,24 +557,10 @@ impl CameraRenderer {
         }
         // 256 = gain 1; at most 64 (everything saturates long before).
         let gain_fixed = (gain.clamp(0.0, 64.0) * 256.0) as u64;
-        // Per class: base colour × gain (fixed point), and which texture half it uses.
         let bases = [ground.rgb, track.rgb, OBSTACLE_RGB, TRUNK_RGB]
             .map(|rgb| rgb.map(|v| v as u64 * gain_fixed));
-        // Tape is smoother than soil: half the texture.
-        let texture_of = |class: usize, m: u64| {
-            if class == Class::Track as usize {
-                (m + 256) >> 1
-            } else {
-                m
-            }
-        };
-        // Pixel colour: base × gain × texture × shade (fixed point), saturated.
-        let colour = |class: usize, m: u64, shade: u64| {
-            let k = texture_of(class, m) * shade;
-            bases[class].map(|b| ((b * k) >> 24).min(255) as u8)
-        };
         for (i, e) in self.colour_lut.iter_mut().enumerate() {
-            *e = colour(i >> 10, (i & 1023) as u64, 256);
+            *e = colour(&bases, i >> 10, (i & 1023) as u64, 256);
         }
         let gain = gain.max(0.0) as f32;
         let horizon = HORIZON_RGB.map(|v| (v as f32 * gain).min(255.0) as u8);
@@ -499,149 +605,47 @@ impl CameraRenderer {
                 .filter(|(_, sh)| near(sh.center, sh.center, sh.radius_m))
                 .map(|(i, _)| i),
         );
-        let scale = 4_294_967_296.0 / cell;
-        // Fixed-point texture coordinates wrap modulo 2^64; only bits 32..40 are used.
-        let to_fixed = |v: f64| (v * scale).rem_euclid(1_099_511_627_776.0) as u64;
-        let to_step = |v: f64| (v * scale) as i64 as u64;
-        for r in 0..self.virt_h {
-            let out = &mut self.virt[r * w * 3..(r + 1) * w * 3];
-            let Some(geom) = self.rows[r] else {
-                for px in out.chunks_exact_mut(3) {
-                    px.copy_from_slice(&horizon);
-                }
-                continue;
-            };
-            let a = to_world(geom.p0);
-            let b = rot(geom.du);
-            let e = [a[0] + b[0] * (w - 1) as f64, a[1] + b[1] * (w - 1) as f64];
-            let (rx0, rx1) = (a[0].min(e[0]), a[0].max(e[0]));
-            let (ry0, ry1) = (a[1].min(e[1]), a[1].max(e[1]));
-            let near_row = |p: [f64; 2], q: [f64; 2], pad: f64| {
-                p[0].max(q[0]) >= rx0 - pad
-                    && p[0].min(q[0]) <= rx1 + pad
-                    && p[1].max(q[1]) >= ry0 - pad
-                    && p[1].min(q[1]) <= ry1 + pad
-            };
-            self.class_row.fill(Class::Ground as u8);
-            // Track band: one rectangle per edge, one disc per joint.
-            for &k in &self.near_edges {
-                let (p, q) = (pts[k], pts[k + 1]);
-                if !near_row(p, q, half) {
-                    continue;
-                }
-                let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
-                let len = dx.hypot(dy);
-                let (tx, ty) = (dx / len, dy / len);
-                let (ax, ay) = (a[0] - p[0], a[1] - p[1]);
-                let along = affine_interval(ax * tx + ay * ty, b[0] * tx + b[1] * ty, 0.0, len);
-                let across =
-                    affine_interval(-ax * ty + ay * tx, -b[0] * ty + b[1] * tx, -half, half);
-                if let (Some(i1), Some(i2)) = (along, across) {
-                    let (lo, hi) = columns((i1.0.max(i2.0), i1.1.min(i2.1)), w);
-                    self.class_row[lo..hi].fill(Class::Track as u8);
-                }
-                if k > 0
-                    && let Some(iv) = disc_interval(a, b, p, half)
-                {
-                    let (lo, hi) = columns(iv, w);
-                    self.class_row[lo..hi].fill(Class::Track as u8);
-                }
-            }
-            for &i in &self.near_obstacles {
-                let o = &world.obstacles[i];
-                let Some(d) = o.diameter_m() else { continue };
-                if !near_row(o.center, o.center, 0.5 * d) {
-                    continue;
-                }
-                if let Some(iv) = disc_interval(a, b, o.center, 0.5 * d) {
-                    let (lo, hi) = columns(iv, w);
-                    let cls = if o.kind == ObstacleKind::Trunk {
-                        Class::Trunk
-                    } else {
-                        Class::Obstacle
-                    };
-                    self.class_row[lo..hi].fill(cls as u8);
-                }
-            }
-            // Shaded columns [slo, shi): only there do shade_row and shade_fixed differ from 1.
-            let (mut slo, mut shi) = (w, 0);
-            for &i in &self.near_shadows {
-                let sh = &world.shadows[i];
-                if !near_row(sh.center, sh.center, sh.radius_m) {
-                    continue;
-                }
-                if let Some(iv) = disc_interval(a, b, sh.center, sh.radius_m) {
-                    let (lo, hi) = columns(iv, w);
-                    if lo < hi {
-                        (slo, shi) = (slo.min(lo), shi.max(hi));
-                    }
-                    for v in &mut self.shade_row[lo..hi] {
-                        *v *= sh.brightness as f32;
-                    }
-                }
-            }
-            if slo < shi {
-                for (f, v) in self.shade_fixed[slo..shi]
-                    .iter_mut()
-                    .zip(&mut self.shade_row[slo..shi])
-                {
-                    *f = (*v * 256.0) as u32;
-                    *v = 1.0;
-                }
-            }
-            // Texture cells along the row in 32.32 fixed point: the ground point is affine in u.
-            let (fx0, fy0) = (to_fixed(a[0]), to_fixed(a[1]));
-            let (dfx, dfy) = (to_step(b[0]), to_step(b[1]));
-            let cell_at = |u: usize| {
-                let fx = fx0.wrapping_add(dfx.wrapping_mul(u as u64));
-                let fy = fy0.wrapping_add(dfy.wrapping_mul(u as u64));
-                (fx, fy)
-            };
-            let texture: &[u16; 65536] = self.texture[..].try_into().expect("65536 cells");
-            let lut: &[[u8; 3]; 4096] = self.colour_lut[..].try_into().expect("4096 colours");
-            let (row, _) = out.as_chunks_mut::<3>();
-            // Unshaded columns: one table lookup each; shaded ones: the full product.
-            let (slo, shi) = (slo.min(shi), shi);
-            for (lo, hi, shaded) in [(0, slo, false), (slo, shi, true), (shi, w, false)] {
-                let (mut fx, mut fy) = cell_at(lo);
-                let cls = &self.class_row[lo..hi];
-                let shade = &self.shade_fixed[lo..hi];
-                for (k, (px, &class)) in row[lo..hi].iter_mut().zip(cls).enumerate() {
-                    let ix = (fx >> 32) as usize & 255;
-                    let iy = (fy >> 32) as usize & 255;
-                    fx = fx.wrapping_add(dfx);
-                    fy = fy.wrapping_add(dfy);
-                    let m = texture[iy << 8 | ix] as usize & 1023;
-                    let class = class as usize & 3;
-                    *px = if shaded {
-                        colour(class, m as u64, shade[k] as u64)
-                    } else {
-                        lut[class << 10 | m]
-                    };
-                }
-            }
-            if slo < shi {
-                self.shade_fixed[slo..shi].fill(256);
-            }
+        let ctx = FrameCtx {
+            world,
+            pose: [robot.x_m, robot.y_m, s, c],
+            half,
+            pts,
+            near_edges: &self.near_edges,
+            near_obstacles: &self.near_obstacles,
+            near_shadows: &self.near_shadows,
+            rows: &self.rows,
+            virt_w: w,
+            frame_w: self.model.width_px as usize,
+            texture: self.texture[..].try_into().expect("65536 cells"),
+            lut: self.colour_lut[..].try_into().expect("4096 colours"),
+            bases,
+            horizon,
+            scale: 4_294_967_296.0 / cell,
+            noise_pos: &self.noise_pos,
+            noise_neg: &self.noise_neg,
+            rng: self.rng,
+            frame_no: self.frame_no,
+        };
+        // Split the frame into the bands' output rows.
+        let mut outs = Vec::with_capacity(self.bands.len());
+        let mut rest = &mut self.frame[..];
+        for band in &self.bands {
+            let (out, tail) = rest.split_at_mut((band.row1 - band.row0) * ctx.frame_w * 3);
+            outs.push(out);
+            rest = tail;
         }
-        // Lens distortion (nearest neighbour).
-        let (virt, _) = self.virt.as_chunks::<3>();
-        let (frame, _) = self.frame.as_chunks_mut::<3>();
-        for (px, &src) in frame.iter_mut().zip(&self.remap) {
-            *px = virt[src as usize];
-        }
-        // Noise: each block adds a window of the table at an offset drawn for (frame, block).
-        if !self.noise_pos.is_empty() {
-            let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
-            for (block, out) in self.frame.chunks_mut(NOISE_BLOCK_BYTES).enumerate() {
-                let off =
-                    (self.rng.bits(self.frame_no << 32 | 1 << 31 | block as u64) % span) as usize;
-                let pos = &self.noise_pos[off..off + out.len()];
-                let neg = &self.noise_neg[off..off + out.len()];
-                for ((b, &p), &n) in out.iter_mut().zip(pos).zip(neg) {
-                    *b = b.saturating_add(p).saturating_sub(n);
+        if let [band] = &mut self.bands[..] {
+            band.render(&ctx, outs.pop().expect("one band"));
+        } else {
+            std::thread::scope(|scope| {
+                let mut jobs = self.bands.iter_mut().zip(outs);
+                let (first, first_out) = jobs.next().expect("bands");
+                for (band, out) in jobs {
+                    let ctx = &ctx;
+                    scope.spawn(move || band.render(ctx, out));
                 }
-            }
+                first.render(&ctx, first_out);
+            });
         }
         self.frame_no += 1;
     }
@@ -649,6 +653,290 @@ impl CameraRenderer {
     /// The robot-frame ground point seen at output pixel (u, v), through the same model.
     pub fn pixel_to_ground(&self, u: f64, v: f64) -> Option<Point2> {
         self.model.pixel_to_ground(u, v)
+    }
+}
+
+/// Tape is smoother than soil: half the texture.
+fn texture_of(class: usize, m: u64) -> u64 {
+    if class == Class::Track as usize {
+        (m + 256) >> 1
+    } else {
+        m
+    }
+}
+
+/// Pixel colour: base × gain × texture × shade (fixed point), saturated.
+fn colour(bases: &[[u64; 3]; 4], class: usize, m: u64, shade: u64) -> [u8; 3] {
+    let k = texture_of(class, m) * shade;
+    bases[class].map(|b| ((b * k) >> 24).min(255) as u8)
+}
+
+impl Band {
+    /// Colours the band's output rows from their virtual rows (through the lens map's runs)
+    /// into `out` and adds their noise.
+    fn render(&mut self, ctx: &FrameCtx<'_>, out: &mut [u8]) {
+        let (frame, _) = out.as_chunks_mut::<3>();
+        let mut runs = &self.runs[..];
+        while let Some(first) = runs.first() {
+            let n = runs.iter().take_while(|r| r.row == first.row).count();
+            let (group, rest) = runs.split_at(n);
+            runs = rest;
+            let row = match first.row {
+                NO_SOURCE => None,
+                r => ctx.rows[r as usize],
+            };
+            let Some(geom) = row else {
+                let fill = if first.row == NO_SOURCE {
+                    [0; 3]
+                } else {
+                    ctx.horizon
+                };
+                for r in group {
+                    frame[r.dst as usize..(r.dst + r.len) as usize].fill(fill);
+                }
+                continue;
+            };
+            let st = row_setup(
+                ctx,
+                geom,
+                &mut self.class_row,
+                &mut self.shade_row,
+                &mut self.shade_fixed,
+                &mut self.cuts,
+            );
+            for r in group {
+                let dst = &mut frame[r.dst as usize..(r.dst + r.len) as usize];
+                let (cls, shade, cuts) = (&self.class_row, &self.shade_fixed, &self.cuts);
+                paint(ctx, &st, cls, shade, cuts, r.col as usize, dst);
+            }
+            if st.slo < st.shi {
+                self.shade_fixed[st.slo..st.shi].fill(256);
+            }
+        }
+        // Noise: each frame block adds a window of the table at an offset drawn for (frame,
+        // block); the band adds the part of each block that falls in its rows.
+        if !ctx.noise_pos.is_empty() {
+            let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
+            let start = self.row0 * ctx.frame_w * 3;
+            let mut at = 0;
+            while at < out.len() {
+                let byte = start + at;
+                let block = byte / NOISE_BLOCK_BYTES;
+                let in_block = byte % NOISE_BLOCK_BYTES;
+                let len = (NOISE_BLOCK_BYTES - in_block).min(out.len() - at);
+                let off = (ctx.rng.bits(ctx.frame_no << 32 | 1 << 31 | block as u64) % span)
+                    as usize
+                    + in_block;
+                let pos = &ctx.noise_pos[off..off + len];
+                let neg = &ctx.noise_neg[off..off + len];
+                for ((b, &p), &n) in out[at..at + len].iter_mut().zip(pos).zip(neg) {
+                    *b = b.saturating_add(p).saturating_sub(n);
+                }
+                at += len;
+            }
+        }
+    }
+}
+
+/// One ground row's texture stepping and shaded columns, from [`row_setup`].
+struct RowState {
+    /// Texture cell coordinates of column 0 and their change per column (32.32 fixed point).
+    fx0: u64,
+    fy0: u64,
+    dfx: u64,
+    dfy: u64,
+    /// Shaded columns `[slo, shi)` (empty when `slo >= shi`).
+    slo: usize,
+    shi: usize,
+}
+
+/// Solves one virtual ground row: its pixel classes into `class_row`, shadow shades into
+/// `shade_fixed` (in the returned shaded range only) and its texture stepping.
+fn row_setup(
+    ctx: &FrameCtx<'_>,
+    geom: RowGeom,
+    class_row: &mut [u8],
+    shade_row: &mut [f32],
+    shade_fixed: &mut [u32],
+    cuts: &mut Vec<usize>,
+) -> RowState {
+    let w = ctx.virt_w;
+    let world = ctx.world;
+    let (pts, half) = (ctx.pts, ctx.half);
+    let [x, y, s, c] = ctx.pose;
+    let a = [
+        x + c * geom.p0[0] - s * geom.p0[1],
+        y + s * geom.p0[0] + c * geom.p0[1],
+    ];
+    let b = [
+        c * geom.du[0] - s * geom.du[1],
+        s * geom.du[0] + c * geom.du[1],
+    ];
+    let e = [a[0] + b[0] * (w - 1) as f64, a[1] + b[1] * (w - 1) as f64];
+    let (rx0, rx1) = (a[0].min(e[0]), a[0].max(e[0]));
+    let (ry0, ry1) = (a[1].min(e[1]), a[1].max(e[1]));
+    let near_row = |p: [f64; 2], q: [f64; 2], pad: f64| {
+        p[0].max(q[0]) >= rx0 - pad
+            && p[0].min(q[0]) <= rx1 + pad
+            && p[1].max(q[1]) >= ry0 - pad
+            && p[1].min(q[1]) <= ry1 + pad
+    };
+    class_row.fill(Class::Ground as u8);
+    cuts.clear();
+    cuts.extend([0, w]);
+    // Track band: one rectangle per edge, one disc per joint.
+    for &k in ctx.near_edges {
+        let (p, q) = (pts[k], pts[k + 1]);
+        if !near_row(p, q, half) {
+            continue;
+        }
+        let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+        let len = dx.hypot(dy);
+        let (tx, ty) = (dx / len, dy / len);
+        let (ax, ay) = (a[0] - p[0], a[1] - p[1]);
+        let along = affine_interval(ax * tx + ay * ty, b[0] * tx + b[1] * ty, 0.0, len);
+        let across = affine_interval(-ax * ty + ay * tx, -b[0] * ty + b[1] * tx, -half, half);
+        if let (Some(i1), Some(i2)) = (along, across) {
+            let (lo, hi) = columns((i1.0.max(i2.0), i1.1.min(i2.1)), w);
+            class_row[lo..hi].fill(Class::Track as u8);
+            cuts.extend([lo, hi]);
+        }
+        if k > 0
+            && let Some(iv) = disc_interval(a, b, p, half)
+        {
+            let (lo, hi) = columns(iv, w);
+            class_row[lo..hi].fill(Class::Track as u8);
+            cuts.extend([lo, hi]);
+        }
+    }
+    for &i in ctx.near_obstacles {
+        let o = &world.obstacles[i];
+        let Some(d) = o.diameter_m() else { continue };
+        if !near_row(o.center, o.center, 0.5 * d) {
+            continue;
+        }
+        if let Some(iv) = disc_interval(a, b, o.center, 0.5 * d) {
+            let (lo, hi) = columns(iv, w);
+            let cls = if o.kind == ObstacleKind::Trunk {
+                Class::Trunk
+            } else {
+                Class::Obstacle
+            };
+            class_row[lo..hi].fill(cls as u8);
+            cuts.extend([lo, hi]);
+        }
+    }
+    // Shaded columns [slo, shi): only there do shade_row and shade_fixed differ from 1.
+    let (mut slo, mut shi) = (w, 0);
+    for &i in ctx.near_shadows {
+        let sh = &world.shadows[i];
+        if !near_row(sh.center, sh.center, sh.radius_m) {
+            continue;
+        }
+        if let Some(iv) = disc_interval(a, b, sh.center, sh.radius_m) {
+            let (lo, hi) = columns(iv, w);
+            cuts.extend([lo, hi]);
+            if lo < hi {
+                (slo, shi) = (slo.min(lo), shi.max(hi));
+            }
+            for v in &mut shade_row[lo..hi] {
+                *v *= sh.brightness as f32;
+            }
+        }
+    }
+    if slo < shi {
+        for (f, v) in shade_fixed[slo..shi]
+            .iter_mut()
+            .zip(&mut shade_row[slo..shi])
+        {
+            *f = (*v * 256.0) as u32;
+            *v = 1.0;
+        }
+    }
+    // Texture cells along the row in 32.32 fixed point: the ground point is affine in u.
+    // Fixed-point texture coordinates wrap modulo 2^64; only bits 32..40 are used.
+    let to_fixed = |v: f64| (v * ctx.scale).rem_euclid(1_099_511_627_776.0) as u64;
+    let to_step = |v: f64| (v * ctx.scale) as i64 as u64;
+    // Between consecutive cuts (ends of fills and shadow intervals) class and shade are constant.
+    cuts.sort_unstable();
+    cuts.dedup();
+    RowState {
+        fx0: to_fixed(a[0]),
+        fy0: to_fixed(a[1]),
+        dfx: to_step(b[0]),
+        dfy: to_step(b[1]),
+        slo: slo.min(shi),
+        shi,
+    }
+}
+
+/// Pixels from the one at fixed-point coordinate `f` (stepping by `d` per pixel) on that stay in
+/// its texture cell (bits 32.. of `f` unchanged), at most `max`: exact integer arithmetic, so
+/// painting a span of this length with one colour equals stepping pixel by pixel.
+#[inline]
+fn in_cell(f: u64, d: u64, max: usize) -> usize {
+    let d = d as i64;
+    if d == 0 {
+        return max;
+    }
+    let lo = f & 0xFFFF_FFFF;
+    // Leaves the cell at the first k with k·|d| ≥ room.
+    let (room, step) = if d > 0 {
+        ((1u64 << 32) - lo, d.unsigned_abs())
+    } else {
+        (lo + 1, d.unsigned_abs())
+    };
+    if step >= room {
+        return 1;
+    }
+    // ceil(room / step), room < 2^33 and step < room.
+    let k = (room + step - 1) / step;
+    (k as usize).min(max)
+}
+
+/// Colours virtual columns `col..col + dst.len()` of a row set up by [`row_setup`] into `dst`:
+/// one colour per span of pixels that share class, shade and texture cell.
+fn paint(
+    ctx: &FrameCtx<'_>,
+    st: &RowState,
+    class_row: &[u8],
+    shade_fixed: &[u32],
+    cuts: &[usize],
+    col: usize,
+    dst: &mut [[u8; 3]],
+) {
+    let (texture, lut) = (ctx.texture, ctx.lut);
+    let end = col + dst.len();
+    let mut next_cut = cuts.partition_point(|&c| c <= col);
+    let mut u = col;
+    // Wrapping arithmetic: the same cell as stepping from column 0.
+    let mut fx = st.fx0.wrapping_add(st.dfx.wrapping_mul(u as u64));
+    let mut fy = st.fy0.wrapping_add(st.dfy.wrapping_mul(u as u64));
+    let (dfx, dfy) = (st.dfx, st.dfy);
+    while u < end {
+        let seg_end = cuts.get(next_cut).map_or(end, |&c| c.min(end));
+        next_cut += 1;
+        let class = class_row[u] as usize & 3;
+        let shade = shade_fixed[u];
+        let lut_c: &[[u8; 3]; 1024] = lut[class << 10..(class + 1) << 10]
+            .try_into()
+            .expect("1024 colours");
+        while u < seg_end {
+            let ix = (fx >> 32) as usize & 255;
+            let iy = (fy >> 32) as usize & 255;
+            let m = texture[iy << 8 | ix] as usize & 1023;
+            // Unshaded: one table lookup; shaded: the full product.
+            let c = if shade == 256 {
+                lut_c[m]
+            } else {
+                colour(&ctx.bases, class, m as u64, shade as u64)
+            };
+            let n = in_cell(fx, dfx, seg_end - u).min(in_cell(fy, dfy, seg_end - u));
+            dst[u - col..u - col + n].fill(c);
+            u += n;
+            fx = fx.wrapping_add(dfx.wrapping_mul(n as u64));
+            fy = fy.wrapping_add(dfy.wrapping_mul(n as u64));
+        }
     }
 }
 
@@ -818,6 +1106,68 @@ mod tests {
             (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / diffs.len() as f64).sqrt();
         assert!(mean.abs() < 0.1, "{mean}");
         assert!((sd - 4.0).abs() < 0.3, "{sd}");
+    }
+
+    /// The frame's bytes do not depend on the render thread count, with noise, shadows,
+    /// footprints, a turn of the track, a moving robot and frame sizes whose height does not
+    /// divide by the thread count.
+    #[test]
+    fn frames_are_identical_for_any_thread_count() {
+        let mut w = world();
+        w.track = Track::from_points(
+            &[[-1.0, 0.0], [1.0, 0.0], [2.0, 0.6], [20.0, 0.6]],
+            0.35,
+            BLUE,
+        )
+        .unwrap();
+        w.ground.texture_contrast = 0.3;
+        w.obstacles
+            .push(Obstacle::cylinder(ObstacleKind::Obstacle, [1.2, 0.1], 0.1).unwrap());
+        w.obstacles
+            .push(Obstacle::cylinder(ObstacleKind::Trunk, [1.0, -0.3], 0.15).unwrap());
+        w.shadows.push(Shadow {
+            center: [1.1, 0.0],
+            radius_m: 0.2,
+            brightness: 0.6,
+        });
+        w.shadows.push(Shadow {
+            center: [0.9, 0.1],
+            radius_m: 0.1,
+            brightness: 0.7,
+        });
+        for (wd, ht) in [(160, 121), (97, 37), (64, 9)] {
+            let frames = |threads: usize| {
+                let mut r = CameraRenderer::new(model(wd, ht), 3.0, 7);
+                r.set_threads(threads);
+                assert_eq!(r.threads(), threads.min(ht as usize));
+                (0..3)
+                    .map(|k| {
+                        let pose = Pose2 {
+                            x_m: 0.1 * k as f64,
+                            y_m: 0.02 * k as f64,
+                            heading_rad: 0.05 * k as f64,
+                        };
+                        r.render(&w, pose, 1.0 + 0.2 * k as f64);
+                        r.frame_bytes().to_vec()
+                    })
+                    .collect::<Vec<_>>()
+            };
+            let one = frames(1);
+            assert_ne!(one[0], one[1]);
+            for threads in [2, 3, 4] {
+                assert!(frames(threads) == one, "{wd}x{ht}, {threads} threads");
+            }
+        }
+        // A renderer switched between thread counts keeps rendering the same sequence.
+        let mut r = CameraRenderer::new(model(97, 37), 3.0, 7);
+        let mut s = CameraRenderer::new(model(97, 37), 3.0, 7);
+        r.set_threads(1);
+        for threads in [3, 2, 1] {
+            s.set_threads(threads);
+            r.render(&w, Pose2::default(), 1.0);
+            s.render(&w, Pose2::default(), 1.0);
+            assert!(r.frame_bytes() == s.frame_bytes(), "{threads}");
+        }
     }
 
     #[test]

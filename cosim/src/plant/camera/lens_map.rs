@@ -1,0 +1,250 @@
+//! The renderer's lens map: for every output (distorted) pixel, the pixel of the undistorted
+//! image its ray goes through, rounded to the nearest integer.
+//!
+//! The exact map inverts the distortion per pixel with the controller's own solver
+//! ([`CameraModel::pixel_to_normalized`]: a fixed 20 fixed-point iterations, ~1200 instructions
+//! a pixel). [`lens_map`] gives the same integers for a fraction of the cost by continuation
+//! along each row: the first two pixels of a row are solved exactly; every further pixel starts
+//! from the linear extrapolation of the two previous solutions and takes one chord (simplified
+//! Newton) step on the forward model [`Distortion::distort`], with the inverse Jacobian
+//! re-evaluated every [`JACOBIAN_EVERY_PX`] columns. The step's size bounds the error left after
+//! it (the chord step contracts the error by a factor far above 2 with so fresh a Jacobian), so
+//! a pixel takes the fast result only when each undistorted coordinate is farther than
+//! [`ROUNDING_MARGIN_PX`] plus that bound from a half-integer, i.e. when rounding it cannot
+//! differ from rounding the exact root; otherwise it is solved exactly (under 1 % of pixels).
+//! Where the exact solver's fixed-point iteration contracts slowly (rate above
+//! [`MAX_CONTRACTION`], so that its 20 iterations might not have converged to well within the
+//! margin) or the Jacobian is singular, pixels are solved exactly too. The exact solver's
+//! result agrees with the root to ~`MAX_CONTRACTION^20` of the distortion, far below the
+//! margin; `lens_map_matches_the_exact_per_pixel_inverse` checks equality pixel by pixel for
+//! the paper's lens and two stronger ones.
+
+use agrinav_controller::vision::CameraModel;
+use agrinav_controller::vision::camera::Distortion;
+
+/// Columns between re-evaluations of the inverse Jacobian used by the chord steps.
+const JACOBIAN_EVERY_PX: usize = 8;
+/// A chord step larger than this (pixels) sends the pixel to the exact solver.
+const MAX_STEP_PX: f64 = 0.05;
+/// Undistorted coordinates closer than this to a half-integer are recomputed exactly.
+pub const ROUNDING_MARGIN_PX: f64 = 1e-6;
+/// Grid nodes where the exact solver's fixed-point iteration contracts slower than this
+/// (so that its 20 iterations may not have converged to well within [`ROUNDING_MARGIN_PX`])
+/// send their cells to the exact solver: 0.25^20 ≈ 1e-12.
+const MAX_CONTRACTION: f64 = 0.25;
+
+/// Source pixel of output pixel (u, v) by the controller's exact per-pixel inverse, unrounded.
+fn exact_source(model: &CameraModel, und: &CameraModel, u: f64, v: f64) -> Option<(f64, f64)> {
+    model
+        .pixel_to_normalized(u, v)
+        .map(|(x, y)| und.normalized_to_pixel(x, y))
+        .filter(|(uu, vv)| uu.is_finite() && vv.is_finite())
+}
+
+fn rounded(p: (f64, f64)) -> (i64, i64) {
+    (p.0.round() as i64, p.1.round() as i64)
+}
+
+/// The exact lens map (row-major, `None` where the ray leaves the model's valid region).
+pub fn lens_map_exact(model: &CameraModel) -> Vec<Option<(i64, i64)>> {
+    let und = model.undistorted();
+    let (w, h) = (model.width_px as usize, model.height_px as usize);
+    let mut out = Vec::with_capacity(w * h);
+    for v in 0..h {
+        for u in 0..w {
+            out.push(exact_source(model, &und, u as f64, v as f64).map(rounded));
+        }
+    }
+    out
+}
+
+/// Inverse of the forward model's Jacobian at the normalised point (x, y), or `None` when it is
+/// singular or not finite, or when the exact solver's fixed-point iteration contracts slower
+/// than [`MAX_CONTRACTION`] there (its iteration matrix at the root is `I − J/radial`, whose
+/// infinity norm bounds the rate).
+fn inverse_jacobian(d: &Distortion, x: f64, y: f64) -> Option<[f64; 4]> {
+    let r2 = x * x + y * y;
+    let radial = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+    let dradial = d.k1 + r2 * (2.0 * d.k2 + 3.0 * r2 * d.k3);
+    let a = radial + 2.0 * x * x * dradial + 2.0 * d.p1 * y + 6.0 * d.p2 * x;
+    let b = 2.0 * x * y * dradial + 2.0 * d.p1 * x + 2.0 * d.p2 * y;
+    let c = b;
+    let e = radial + 2.0 * y * y * dradial + 6.0 * d.p1 * y + 2.0 * d.p2 * x;
+    let det = a * e - b * c;
+    let inv = [e / det, -b / det, -c / det, a / det];
+    let rate = ((1.0 - a / radial).abs() + (b / radial).abs())
+        .max((c / radial).abs() + (1.0 - e / radial).abs());
+    (det.abs() > 1e-12 && rate <= MAX_CONTRACTION && inv.iter().all(|v| v.is_finite()))
+        .then_some(inv)
+}
+
+/// The forward model [`Distortion::distort`] evaluated with shared subexpressions (used only
+/// for residuals: the accepted result's accuracy is bounded, not assumed).
+#[inline]
+fn forward(d: &Distortion, x: f64, y: f64) -> (f64, f64) {
+    let (xx, yy, xy) = (x * x, y * y, x * y);
+    let r2 = xx + yy;
+    let radial = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+    let xd = x * radial + 2.0 * d.p1 * xy + d.p2 * (r2 + 2.0 * xx);
+    let yd = y * radial + d.p1 * (r2 + 2.0 * yy) + 2.0 * d.p2 * xy;
+    (xd, yd)
+}
+
+/// `floor(c)` for finite `|c| < 2^52` without a library call.
+#[inline]
+fn floor(c: f64) -> f64 {
+    let t = c as i64 as f64;
+    if t > c { t - 1.0 } else { t }
+}
+
+/// The lens map, equal to [`lens_map_exact`] (see the module doc) at a fraction of its cost.
+pub fn lens_map(model: &CameraModel) -> Vec<Option<(i64, i64)>> {
+    let d = model.distortion;
+    if d.is_zero() {
+        // The exact solver does no iteration then.
+        return lens_map_exact(model);
+    }
+    let und = model.undistorted();
+    let k = model.intrinsics;
+    let (w, h) = (model.width_px as usize, model.height_px as usize);
+    // Normalised error to undistorted pixels (a bound on the pixel error of a normalised one).
+    let px_per_unit = k.fx_px.abs() + k.skew_px.abs() + k.fy_px.abs();
+    let mut out = Vec::with_capacity(w * h);
+    for v in 0..h {
+        // Same expressions as `CameraModel::pixel_to_normalized`.
+        let yd = (v as f64 - k.cy_px) / k.fy_px;
+        // The normalised solutions of the two previous pixels of the row, when known.
+        let mut prev: Option<((f64, f64), (f64, f64))> = None;
+        let mut last: Option<(f64, f64)> = None;
+        let mut jinv: Option<[f64; 4]> = None;
+        for u in 0..w {
+            if u % JACOBIAN_EVERY_PX == 0 {
+                jinv = last.and_then(|(x, y)| inverse_jacobian(&d, x, y));
+            }
+            let xd = (u as f64 - k.cx_px - k.skew_px * yd) / k.fx_px;
+            let fast = match (prev, jinv) {
+                (Some(((x1, y1), (x2, y2))), Some(m)) => {
+                    // Linear extrapolation from the two previous pixels, then one chord step.
+                    let (gx, gy) = (2.0 * x1 - x2, 2.0 * y1 - y2);
+                    let (cx, cy) = forward(&d, gx, gy);
+                    let (rx, ry) = (xd - cx, yd - cy);
+                    let (sx, sy) = (m[0] * rx + m[1] * ry, m[2] * rx + m[3] * ry);
+                    let (x, y) = (gx + sx, gy + sy);
+                    // Same expressions as the undistorted model's `normalized_to_pixel`.
+                    let uu = k.fx_px * x + k.skew_px * y + k.cx_px;
+                    let vv = k.fy_px * y + k.cy_px;
+                    // The step's size bounds the remaining error (the chord step contracts
+                    // it by far more than 2 where the Jacobian is this fresh).
+                    let err_px = (sx.abs() + sy.abs()) * px_per_unit;
+                    let margin = ROUNDING_MARGIN_PX + err_px;
+                    let ok = |c: f64| c.abs() < 1e15 && (c - floor(c) - 0.5).abs() > margin;
+                    (err_px < MAX_STEP_PX && ok(uu) && ok(vv)).then(|| {
+                        let r = |c: f64| {
+                            let f = floor(c);
+                            (f + if c - f >= 0.5 { 1.0 } else { 0.0 }) as i64
+                        };
+                        ((r(uu), r(vv)), (x, y))
+                    })
+                }
+                _ => None,
+            };
+            let (cell, sol) = match fast {
+                Some((p, sol)) => (Some(p), Some(sol)),
+                None => match model.pixel_to_normalized(u as f64, v as f64) {
+                    Some((x, y)) => {
+                        let p = Some(und.normalized_to_pixel(x, y))
+                            .filter(|(uu, vv)| uu.is_finite() && vv.is_finite())
+                            .map(rounded);
+                        (p, Some((x, y)))
+                    }
+                    None => (None, None),
+                },
+            };
+            out.push(cell);
+            prev = match (sol, last) {
+                (Some(a), Some(b)) => Some((a, b)),
+                _ => None,
+            };
+            last = sol;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agrinav_controller::vision::camera::Mounting;
+
+    fn mounting() -> Mounting {
+        Mounting {
+            height_m: 0.5,
+            pitch_rad: 30f64.to_radians(),
+            x_m: 0.15,
+            y_m: 0.0,
+        }
+    }
+
+    /// The fast map gives exactly the exact per-pixel inverse's integers: the paper's lens at
+    /// the default size and at odd sizes, and two stronger lenses (barrel and pincushion with
+    /// tangential terms) on a wider field of view.
+    #[test]
+    fn lens_map_matches_the_exact_per_pixel_inverse() {
+        let paper = CameraModel::paper(mounting());
+        let mut wide = paper;
+        wide.intrinsics.fx_px = 900.0;
+        wide.intrinsics.fy_px = 905.0;
+        let mut barrel = wide;
+        barrel.distortion = Distortion {
+            k1: -0.28,
+            k2: 0.08,
+            k3: 0.0,
+            p1: 0.001,
+            p2: -0.0015,
+        };
+        let mut pincushion = wide;
+        pincushion.distortion = Distortion {
+            k1: 0.12,
+            k2: 0.02,
+            k3: 0.01,
+            p1: -0.003,
+            p2: 0.002,
+        };
+        for (name, m) in [
+            ("paper 640x480", paper.scaled_to(640, 480)),
+            ("paper 321x239", paper.scaled_to(321, 239)),
+            ("paper 97x33", paper.scaled_to(97, 33)),
+            ("barrel 400x300", barrel.scaled_to(400, 300)),
+            ("pincushion 333x250", pincushion.scaled_to(333, 250)),
+        ] {
+            let (fast, exact) = (lens_map(&m), lens_map_exact(&m));
+            assert_eq!(fast.len(), exact.len(), "{name}");
+            let differing = fast.iter().zip(&exact).filter(|(a, b)| a != b).count();
+            assert_eq!(differing, 0, "{name}: {differing} pixels differ");
+            assert!(
+                exact.iter().all(|p| p.is_some()),
+                "{name}: whole frame valid"
+            );
+        }
+    }
+
+    /// With a lens whose valid region ends inside the frame, pixels outside it are `None` in
+    /// both maps (the fast map falls back to the exact solver next to invalid nodes).
+    #[test]
+    fn lens_map_keeps_the_exact_valid_region() {
+        let mut m = CameraModel::paper(mounting()).scaled_to(200, 150);
+        m.intrinsics.fx_px = 60.0;
+        m.intrinsics.fy_px = 60.0;
+        m.distortion = Distortion {
+            k1: -0.5,
+            k2: 0.0,
+            k3: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+        };
+        let (fast, exact) = (lens_map(&m), lens_map_exact(&m));
+        let invalid = exact.iter().filter(|p| p.is_none()).count();
+        assert!(invalid > 0, "test lens must have an invalid region");
+        assert_eq!(fast, exact);
+    }
+}
