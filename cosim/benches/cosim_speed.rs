@@ -125,10 +125,14 @@ fn sensor_models(n: i64) {
     let t0 = Instant::now();
     let exact = lens_map::lens_map_exact(&model);
     let exact_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let t0 = Instant::now();
-    let fast = lens_map::lens_map(&model);
-    let fast_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let same = fast == exact;
+    let mut fast_ms = Vec::new();
+    let mut same = true;
+    for threads in [1, 2] {
+        let t0 = Instant::now();
+        let fast = lens_map::lens_map(&model, threads);
+        fast_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        same &= fast == exact;
+    }
     let t0 = Instant::now();
     let cam = CameraRenderer::new(model, sc.camera.noise_sigma, 1);
     let new_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -165,9 +169,14 @@ fn sensor_models(n: i64) {
         );
     }
     println!("| `CameraRenderer::new` 640×480 | {:.0} |", new_ms * 1e3);
+    for (threads, ms) in [1, 2].iter().zip(&fast_ms) {
+        println!(
+            "| lens map 640×480: fast, {threads} thread(s) | {:.0} |",
+            ms * 1e3
+        );
+    }
     println!(
-        "| lens map 640×480: fast | {:.0} |\n| lens map 640×480: exact per-pixel inverse | {:.0} |",
-        fast_ms * 1e3,
+        "| lens map 640×480: exact per-pixel inverse | {:.0} |",
         exact_ms * 1e3
     );
     // The last frame of each thread count (the same frame number: equal sums expected).

@@ -7,17 +7,23 @@
 //! renderer and the vision pipeline share one implementation of the camera.
 //!
 //! Cheap by construction: a ground-plane camera with pitch only maps each row of the
-//! *undistorted* image to a straight line on the ground along which the ground point is affine
-//! in the column. So each row is rendered from two ground points: the track band (edge
+//! *undistorted* ("virtual") image to a straight line on the ground along which the ground point
+//! is affine in the column. So each row is rendered from two ground points: the track band (edge
 //! rectangles and joint discs), footprints and shadows become column intervals, solved in closed
-//! form. A precomputed nearest-neighbour map then applies the lens distortion. Everything is
-//! precomputed at construction; a frame allocates nothing.
+//! form. The lens distortion is a nearest-neighbour map from output pixels to virtual pixels
+//! ([`lens_map`], computed once at construction), stored as runs of output pixels whose sources
+//! are consecutive pixels of one virtual row.
 //!
 //! Per frame: one pass culls the track edges, footprints and shadows to those near the frame's
-//! ground footprint; per row, the class and shade intervals are solved and the texture cell is
-//! stepped in 32.32 fixed point (additions only, a branch-free table lookup, integer shading); one
-//! pass gathers the output through the lens map, and a last one adds the noise with saturating
-//! byte arithmetic (vectorised by the compiler).
+//! ground footprint. Then each band of output rows (one per render thread, see
+//! [`CameraRenderer::set_threads`]) walks its runs grouped by virtual row: per virtual row the
+//! class and shade intervals are solved once, and each run is coloured straight into the frame,
+//! one colour per span of pixels sharing class, shade and texture cell (the span's length is
+//! solved exactly from the 32.32 fixed-point texture step, so it equals stepping pixel by
+//! pixel); a last pass adds the noise with saturating byte arithmetic (vectorised by the
+//! compiler). Every output pixel is coloured by the same arithmetic whichever band holds it, so
+//! frames are bit-identical for any thread count. With one thread a frame allocates nothing;
+//! with more, it runs its bands in a `std::thread::scope` (one spawn per extra thread).
 //!
 //! Noise: a table of [`NOISE_TABLE_BYTES`] N(0, σ²) samples (each one of the 256 quantiles of
 //! N(0, σ²), chosen by a random byte) is drawn once per renderer from the camera's
@@ -181,9 +187,10 @@ pub struct CameraRenderer {
     virt_w: usize,
     virt_h: usize,
     rows: Vec<Option<RowGeom>>,
-    /// For each output pixel, the index of its source pixel in the virtual image (pixels the
-    /// lens map sends nowhere point at index `virt_w * virt_h`).
-    remap: Vec<u32>,
+    /// The lens map as runs of output pixels (row-major; `dst` counted from the frame's first
+    /// pixel), and where each output row's runs start (`row_runs[h]`: their number).
+    runs: Vec<Run>,
+    row_runs: Vec<usize>,
     /// The frame split into row bands, one per render thread.
     bands: Vec<Band>,
     /// Noise table as (positive part, negative part) byte pairs: a pixel byte `v` becomes
@@ -353,7 +360,7 @@ impl CameraRenderer {
         let (w, h) = (model.width_px as usize, model.height_px as usize);
         let und = model.undistorted();
         // Where each output pixel's ray lands in the undistorted image.
-        let mut src = lens_map::lens_map(&model);
+        let mut src = lens_map::lens_map(&model, default_threads());
         let (mut umin, mut umax, mut vmin, mut vmax) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
         let margin = (w.max(h) / 2) as i64;
         for s in &mut src {
@@ -374,14 +381,33 @@ impl CameraRenderer {
             (umin, umax, vmin, vmax) = (0, 0, 0, 0);
         }
         let (virt_w, virt_h) = ((umax - umin + 1) as usize, (vmax - vmin + 1) as usize);
-        let black = (virt_w * virt_h) as u32;
-        let remap = src
-            .iter()
-            .map(|s| match s {
-                Some((uu, vv)) => ((vv - vmin) as usize * virt_w + (uu - umin) as usize) as u32,
-                None => black,
-            })
-            .collect();
+        // The lens map as runs of output pixels with consecutive sources in one virtual row.
+        let mut runs: Vec<Run> = Vec::new();
+        let mut row_runs = Vec::with_capacity(h + 1);
+        for (i, s) in src.iter().enumerate() {
+            if i % w == 0 {
+                row_runs.push(runs.len());
+            }
+            let (row, col) = match *s {
+                Some((uu, vv)) => ((vv - vmin) as u32, (uu - umin) as u32),
+                None => (NO_SOURCE, 0),
+            };
+            if let Some(last) = runs.last_mut()
+                && i % w != 0
+                && last.row == row
+                && (row == NO_SOURCE || last.col + last.len == col)
+            {
+                last.len += 1;
+                continue;
+            }
+            runs.push(Run {
+                row,
+                col,
+                dst: i as u32,
+                len: 1,
+            });
+        }
+        row_runs.push(runs.len());
         // The ground line of each virtual row, from two columns far apart (exactly affine).
         let span = (virt_w.max(2) - 1) as f64;
         let rows = (0..virt_h)
@@ -417,7 +443,8 @@ impl CameraRenderer {
             virt_w,
             virt_h,
             rows,
-            remap,
+            runs,
+            row_runs,
             bands: Vec::new(),
             noise_pos,
             noise_neg,
@@ -440,34 +467,18 @@ impl CameraRenderer {
     pub fn set_threads(&mut self, threads: usize) {
         let (w, h) = (self.model.width_px as usize, self.model.height_px as usize);
         let n = threads.clamp(1, h);
-        let black = (self.virt_w * self.virt_h) as u32;
         let (vw, vh) = (self.virt_w, self.virt_h);
         self.bands = (0..n)
             .map(|k| {
                 let (row0, row1) = (k * h / n, (k + 1) * h / n);
-                let src = &self.remap[row0 * w..row1 * w];
-                let mut runs: Vec<Run> = Vec::new();
-                for (i, &s) in src.iter().enumerate() {
-                    let (row, col) = if s == black {
-                        (NO_SOURCE, 0)
-                    } else {
-                        ((s as usize / vw) as u32, (s as usize % vw) as u32)
-                    };
-                    if let Some(last) = runs.last_mut()
-                        && i % w != 0
-                        && last.row == row
-                        && (row == NO_SOURCE || last.col + last.len == col)
-                    {
-                        last.len += 1;
-                        continue;
-                    }
-                    runs.push(Run {
-                        row,
-                        col,
-                        dst: i as u32,
-                        len: 1,
-                    });
-                }
+                let base = (row0 * w) as u32;
+                let runs: Vec<Run> = self.runs[self.row_runs[row0]..self.row_runs[row1]]
+                    .iter()
+                    .map(|r| Run {
+                        dst: r.dst - base,
+                        ..*r
+                    })
+                    .collect();
                 // Counting sort by virtual row (no-source runs last), stable: by `dst` within.
                 let key = |r: &Run| (r.row as usize).min(vh);
                 let mut at = vec![0usize; vh + 2];

@@ -4,8 +4,8 @@
 //! The exact map inverts the distortion per pixel with the controller's own solver
 //! ([`CameraModel::pixel_to_normalized`]: a fixed 20 fixed-point iterations, ~1200 instructions
 //! a pixel). [`lens_map`] gives the same integers for a fraction of the cost by continuation
-//! along each row: the first two pixels of a row are solved exactly; every further pixel starts
-//! from the linear extrapolation of the two previous solutions and takes one chord (simplified
+//! along each row: the first three pixels of a row are solved exactly; every further pixel starts
+//! from the quadratic extrapolation of the three previous solutions and takes one chord (simplified
 //! Newton) step on the forward model [`Distortion::distort`], with the inverse Jacobian
 //! re-evaluated every [`JACOBIAN_EVERY_PX`] columns. The step's size bounds the error left after
 //! it (the chord step contracts the error by a factor far above 2 with so fresh a Jacobian), so
@@ -97,35 +97,80 @@ fn floor(c: f64) -> f64 {
     if t > c { t - 1.0 } else { t }
 }
 
-/// The lens map, equal to [`lens_map_exact`] (see the module doc) at a fraction of its cost.
-pub fn lens_map(model: &CameraModel) -> Vec<Option<(i64, i64)>> {
-    let d = model.distortion;
-    if d.is_zero() {
+/// The lens map, equal to [`lens_map_exact`] (see the module doc) at a fraction of its cost,
+/// computed in row bands on `threads` threads (rows are independent: the result does not
+/// depend on the thread count).
+pub fn lens_map(model: &CameraModel, threads: usize) -> Vec<Option<(i64, i64)>> {
+    lens_map_counted(model, threads).0
+}
+
+/// [`lens_map`] and the number of pixels it solved exactly.
+pub fn lens_map_counted(model: &CameraModel, threads: usize) -> (Vec<Option<(i64, i64)>>, usize) {
+    if model.distortion.is_zero() {
         // The exact solver does no iteration then.
-        return lens_map_exact(model);
+        let out = lens_map_exact(model);
+        let n = out.len();
+        return (out, n);
     }
+    let (w, h) = (model.width_px as usize, model.height_px as usize);
+    let n = threads.clamp(1, h);
+    let mut out = vec![None; w * h];
+    let mut bands: Vec<(usize, &mut [Option<(i64, i64)>])> = Vec::with_capacity(n);
+    let mut rest = &mut out[..];
+    for k in 0..n {
+        let (v0, v1) = (k * h / n, (k + 1) * h / n);
+        let (band, tail) = rest.split_at_mut((v1 - v0) * w);
+        bands.push((v0, band));
+        rest = tail;
+    }
+    let exact = std::thread::scope(|scope| {
+        let mut bands = bands.into_iter();
+        let (v0, first) = bands.next().expect("one band");
+        let others: Vec<_> = bands
+            .map(|(v, band)| scope.spawn(move || lens_map_rows(model, v, band)))
+            .collect();
+        let mut exact = lens_map_rows(model, v0, first);
+        for t in others {
+            // A panic in a band would be a bug; propagate it as the serial code would.
+            exact += t.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+        }
+        exact
+    });
+    (out, exact)
+}
+
+/// The lens map's rows `v0..` into `out` (whole rows); returns the number of pixels solved
+/// exactly.
+fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Option<(i64, i64)>]) -> usize {
+    let mut exact = 0;
+    let d = model.distortion;
     let und = model.undistorted();
     let k = model.intrinsics;
-    let (w, h) = (model.width_px as usize, model.height_px as usize);
+    let w = model.width_px as usize;
     // Normalised error to undistorted pixels (a bound on the pixel error of a normalised one).
     let px_per_unit = k.fx_px.abs() + k.skew_px.abs() + k.fy_px.abs();
-    let mut out = Vec::with_capacity(w * h);
-    for v in 0..h {
+    for (dv, out) in out.chunks_exact_mut(w).enumerate() {
+        let v = v0 + dv;
         // Same expressions as `CameraModel::pixel_to_normalized`.
         let yd = (v as f64 - k.cy_px) / k.fy_px;
-        // The normalised solutions of the two previous pixels of the row, when known.
-        let mut prev: Option<((f64, f64), (f64, f64))> = None;
-        let mut last: Option<(f64, f64)> = None;
+        // The normalised solutions of the previous three pixels of the row (newest first) and
+        // how many of the latest ones are known (a pixel without a solution resets it).
+        let mut hist = [(0.0, 0.0); 3];
+        let mut known = 0usize;
         let mut jinv: Option<[f64; 4]> = None;
         for u in 0..w {
             if u % JACOBIAN_EVERY_PX == 0 {
-                jinv = last.and_then(|(x, y)| inverse_jacobian(&d, x, y));
+                jinv = (known > 0)
+                    .then(|| inverse_jacobian(&d, hist[0].0, hist[0].1))
+                    .flatten();
             }
             let xd = (u as f64 - k.cx_px - k.skew_px * yd) / k.fx_px;
-            let fast = match (prev, jinv) {
-                (Some(((x1, y1), (x2, y2))), Some(m)) => {
-                    // Linear extrapolation from the two previous pixels, then one chord step.
-                    let (gx, gy) = (2.0 * x1 - x2, 2.0 * y1 - y2);
+            let fast = match jinv {
+                Some(m) if known >= 3 => {
+                    // Quadratic extrapolation from the three previous pixels, then one chord
+                    // step.
+                    let [(x1, y1), (x2, y2), (x3, y3)] = hist;
+                    let (gx, gy) = (3.0 * (x1 - x2) + x3, 3.0 * (y1 - y2) + y3);
                     let (cx, cy) = forward(&d, gx, gy);
                     let (rx, ry) = (xd - cx, yd - cy);
                     let (sx, sy) = (m[0] * rx + m[1] * ry, m[2] * rx + m[3] * ry);
@@ -150,7 +195,10 @@ pub fn lens_map(model: &CameraModel) -> Vec<Option<(i64, i64)>> {
             };
             let (cell, sol) = match fast {
                 Some((p, sol)) => (Some(p), Some(sol)),
-                None => match model.pixel_to_normalized(u as f64, v as f64) {
+                None => match {
+                    exact += 1;
+                    model.pixel_to_normalized(u as f64, v as f64)
+                } {
                     Some((x, y)) => {
                         let p = Some(und.normalized_to_pixel(x, y))
                             .filter(|(uu, vv)| uu.is_finite() && vv.is_finite())
@@ -160,15 +208,17 @@ pub fn lens_map(model: &CameraModel) -> Vec<Option<(i64, i64)>> {
                     None => (None, None),
                 },
             };
-            out.push(cell);
-            prev = match (sol, last) {
-                (Some(a), Some(b)) => Some((a, b)),
-                _ => None,
-            };
-            last = sol;
+            out[u] = cell;
+            match sol {
+                Some(p) => {
+                    hist = [p, hist[0], hist[1]];
+                    known += 1;
+                }
+                None => known = 0,
+            }
         }
     }
-    out
+    exact
 }
 
 #[cfg(test)]
@@ -192,8 +242,8 @@ mod tests {
     fn lens_map_matches_the_exact_per_pixel_inverse() {
         let paper = CameraModel::paper(mounting());
         let mut wide = paper;
-        wide.intrinsics.fx_px = 900.0;
-        wide.intrinsics.fy_px = 905.0;
+        wide.intrinsics.fx_px = 1400.0;
+        wide.intrinsics.fy_px = 1405.0;
         let mut barrel = wide;
         barrel.distortion = Distortion {
             k1: -0.28,
@@ -217,10 +267,29 @@ mod tests {
             ("barrel 400x300", barrel.scaled_to(400, 300)),
             ("pincushion 333x250", pincushion.scaled_to(333, 250)),
         ] {
-            let (fast, exact) = (lens_map(&m), lens_map_exact(&m));
-            assert_eq!(fast.len(), exact.len(), "{name}");
-            let differing = fast.iter().zip(&exact).filter(|(a, b)| a != b).count();
-            assert_eq!(differing, 0, "{name}: {differing} pixels differ");
+            let exact = lens_map_exact(&m);
+            for threads in [1, 2, 3] {
+                let (fast, solved_exactly) = lens_map_counted(&m, threads);
+                // Three per row, where rounding is close (more often in small frames, where the
+                // map bends more per pixel) and, for the strong lenses, in the corners where the
+                // exact solver contracts slowly: the fast path does the rest.
+                let share = match (name.starts_with("paper"), m.width_px >= 320) {
+                    (true, true) => 50,
+                    (false, _) => 10,
+                    (true, false) => 5,
+                };
+                let most = 3 * m.height_px as usize + exact.len() / share;
+                assert!(
+                    solved_exactly < most,
+                    "{name}: {solved_exactly} solved exactly"
+                );
+                assert_eq!(fast.len(), exact.len(), "{name}");
+                let differing = fast.iter().zip(&exact).filter(|(a, b)| a != b).count();
+                assert_eq!(
+                    differing, 0,
+                    "{name}, {threads} threads: {differing} pixels differ"
+                );
+            }
             assert!(
                 exact.iter().all(|p| p.is_some()),
                 "{name}: whole frame valid"
@@ -242,7 +311,7 @@ mod tests {
             p1: 0.0,
             p2: 0.0,
         };
-        let (fast, exact) = (lens_map(&m), lens_map_exact(&m));
+        let (fast, exact) = (lens_map(&m, 2), lens_map_exact(&m));
         let invalid = exact.iter().filter(|p| p.is_none()).count();
         assert!(invalid > 0, "test lens must have an invalid region");
         assert_eq!(fast, exact);
