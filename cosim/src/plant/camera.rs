@@ -384,28 +384,29 @@ impl CameraRenderer {
         // The lens map as runs of output pixels with consecutive sources in one virtual row.
         let mut runs: Vec<Run> = Vec::new();
         let mut row_runs = Vec::with_capacity(h + 1);
-        for (i, s) in src.iter().enumerate() {
-            if i % w == 0 {
-                row_runs.push(runs.len());
+        for (v, line) in src.chunks_exact(w).enumerate() {
+            row_runs.push(runs.len());
+            let mut open: Option<Run> = None;
+            for (u, s) in line.iter().enumerate() {
+                let (row, col) = match *s {
+                    Some((uu, vv)) => ((vv - vmin) as u32, (uu - umin) as u32),
+                    None => (NO_SOURCE, 0),
+                };
+                if let Some(last) = &mut open {
+                    if last.row == row && (row == NO_SOURCE || last.col + last.len == col) {
+                        last.len += 1;
+                        continue;
+                    }
+                    runs.push(*last);
+                }
+                open = Some(Run {
+                    row,
+                    col,
+                    dst: (v * w + u) as u32,
+                    len: 1,
+                });
             }
-            let (row, col) = match *s {
-                Some((uu, vv)) => ((vv - vmin) as u32, (uu - umin) as u32),
-                None => (NO_SOURCE, 0),
-            };
-            if let Some(last) = runs.last_mut()
-                && i % w != 0
-                && last.row == row
-                && (row == NO_SOURCE || last.col + last.len == col)
-            {
-                last.len += 1;
-                continue;
-            }
-            runs.push(Run {
-                row,
-                col,
-                dst: i as u32,
-                len: 1,
-            });
+            runs.extend(open);
         }
         row_runs.push(runs.len());
         // The ground line of each virtual row, from two columns far apart (exactly affine).
@@ -425,14 +426,19 @@ impl CameraRenderer {
         let (noise_pos, noise_neg) = if noise_sigma > 0.0 {
             let lut = noise_table(noise_sigma);
             // Table draws use counters below 2^32; per-frame offsets use frame << 32 | block.
-            let draws: Vec<i16> = (0..NOISE_TABLE_BYTES / 8)
-                .flat_map(|k| rng.bits(k as u64).to_le_bytes())
-                .map(|b| lut[b as usize])
-                .collect();
-            (
-                draws.iter().map(|&n| n.clamp(0, 255) as u8).collect(),
-                draws.iter().map(|&n| (-n).clamp(0, 255) as u8).collect(),
-            )
+            let pos_of = lut.map(|n| n.clamp(0, 255) as u8);
+            let neg_of = lut.map(|n| (-n).clamp(0, 255) as u8);
+            let (mut pos, mut neg) = (vec![0; NOISE_TABLE_BYTES], vec![0; NOISE_TABLE_BYTES]);
+            for (k, (p, n)) in pos
+                .chunks_exact_mut(8)
+                .zip(neg.chunks_exact_mut(8))
+                .enumerate()
+            {
+                for ((p, n), b) in p.iter_mut().zip(n).zip(rng.bits(k as u64).to_le_bytes()) {
+                    (*p, *n) = (pos_of[b as usize], neg_of[b as usize]);
+                }
+            }
+            (pos, neg)
         } else {
             (Vec::new(), Vec::new())
         };
