@@ -240,8 +240,9 @@ struct FrameCtx<'a> {
     frame_no: u64,
 }
 
-/// Default render threads: the machine's parallelism, at most 2.
-fn default_threads() -> usize {
+/// Threads for the lens map at construction: the machine's parallelism, at most 2 (one spawn
+/// against ~8 ms of work).
+fn construction_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
 }
 
@@ -360,7 +361,7 @@ impl CameraRenderer {
         let (w, h) = (model.width_px as usize, model.height_px as usize);
         let und = model.undistorted();
         // Where each output pixel's ray lands in the undistorted image.
-        let mut src = lens_map::lens_map(&model, default_threads());
+        let mut src = lens_map::lens_map(&model, construction_threads());
         let (mut umin, mut umax, mut vmin, mut vmax) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
         let margin = (w.max(h) / 2) as i64;
         for s in &mut src {
@@ -464,12 +465,14 @@ impl CameraRenderer {
             frame_no: 0,
             frame: vec![0; w * h * 3],
         };
-        r.set_threads(default_threads());
+        // Frames on the calling thread by default: a second thread only pays off when a core
+        // is idle (on a loaded machine its wake-up costs more than the frame; BENCHMARKS.md).
+        r.set_threads(1);
         r
     }
 
-    /// Renders with `threads` threads (at least 1, at most the frame height; 1 renders on the
-    /// calling thread). The frames do not depend on it.
+    /// Renders with `threads` threads (at least 1, at most the frame height; 1, the default,
+    /// renders on the calling thread). The frames do not depend on it.
     pub fn set_threads(&mut self, threads: usize) {
         let (w, h) = (self.model.width_px as usize, self.model.height_px as usize);
         let n = threads.clamp(1, h);
