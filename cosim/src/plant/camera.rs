@@ -910,7 +910,7 @@ fn in_cell(f: u64, d: u64, max: usize) -> usize {
         return 1;
     }
     // ceil(room / step), room < 2^33 and step < room.
-    let k = (room + step - 1) / step;
+    let k = room.div_ceil(step);
     (k as usize).min(max)
 }
 
@@ -1187,6 +1187,45 @@ mod tests {
             r.render(&w, Pose2::default(), 1.0);
             s.render(&w, Pose2::default(), 1.0);
             assert!(r.frame_bytes() == s.frame_bytes(), "{threads}");
+        }
+    }
+
+    /// A span from `in_cell` is exactly the pixels that stepping one by one keeps in the cell
+    /// (so painting spans gives the old per-pixel stepping's bytes).
+    #[test]
+    fn in_cell_spans_equal_stepping_pixel_by_pixel() {
+        let mut state = 0x1234_5678_9abc_def0u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            state
+        };
+        let mut cases = vec![
+            (0, 0, 7),
+            (0xFFFF_FFFF, 1, 9),
+            (0x1_0000_0000, (-1i64) as u64, 9),
+            (5, 1 << 32, 4),
+            (5, (-(1i64 << 32)) as u64, 4),
+            (0x7_FFFF_FFFF, (1u64 << 31) + 1, 5),
+        ];
+        for _ in 0..20_000 {
+            let f = next();
+            // Steps from tiny to more than a cell per pixel, both signs.
+            let mag = next() >> (next() % 64);
+            let d = if next() & 1 == 0 {
+                mag
+            } else {
+                mag.wrapping_neg()
+            };
+            cases.push((f, d, 1 + (next() % 700) as usize));
+        }
+        for (f, d, max) in cases {
+            let n = in_cell(f, d, max);
+            assert!((1..=max).contains(&n), "{f:x} {d:x} {max}: {n}");
+            let cell = |j: usize| f.wrapping_add(d.wrapping_mul(j as u64)) >> 32;
+            assert!((0..n).all(|j| cell(j) == cell(0)), "{f:x} {d:x} {max}: {n}");
+            assert!(n == max || cell(n) != cell(0), "{f:x} {d:x} {max}: {n}");
         }
     }
 

@@ -195,18 +195,18 @@ fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Option<(i64, i64)>])
             };
             let (cell, sol) = match fast {
                 Some((p, sol)) => (Some(p), Some(sol)),
-                None => match {
+                None => {
                     exact += 1;
-                    model.pixel_to_normalized(u as f64, v as f64)
-                } {
-                    Some((x, y)) => {
-                        let p = Some(und.normalized_to_pixel(x, y))
-                            .filter(|(uu, vv)| uu.is_finite() && vv.is_finite())
-                            .map(rounded);
-                        (p, Some((x, y)))
+                    match model.pixel_to_normalized(u as f64, v as f64) {
+                        Some((x, y)) => {
+                            let p = Some(und.normalized_to_pixel(x, y))
+                                .filter(|(uu, vv)| uu.is_finite() && vv.is_finite())
+                                .map(rounded);
+                            (p, Some((x, y)))
+                        }
+                        None => (None, None),
                     }
-                    None => (None, None),
-                },
+                }
             };
             out[u] = cell;
             match sol {
