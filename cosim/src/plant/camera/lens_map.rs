@@ -33,6 +33,10 @@ pub const ROUNDING_MARGIN_PX: f64 = 1e-6;
 /// send their cells to the exact solver: 0.25^20 ≈ 1e-12.
 const MAX_CONTRACTION: f64 = 0.25;
 
+/// Source pixel of one output pixel in the undistorted image (`None`: outside the model's valid
+/// region).
+pub type Source = Option<(i64, i64)>;
+
 /// Source pixel of output pixel (u, v) by the controller's exact per-pixel inverse, unrounded.
 fn exact_source(model: &CameraModel, und: &CameraModel, u: f64, v: f64) -> Option<(f64, f64)> {
     model
@@ -115,7 +119,7 @@ pub fn lens_map_counted(model: &CameraModel, threads: usize) -> (Vec<Option<(i64
     let (w, h) = (model.width_px as usize, model.height_px as usize);
     let n = threads.clamp(1, h);
     let mut out = vec![None; w * h];
-    let mut bands: Vec<(usize, &mut [Option<(i64, i64)>])> = Vec::with_capacity(n);
+    let mut bands: Vec<(usize, &mut [Source])> = Vec::with_capacity(n);
     let mut rest = &mut out[..];
     for k in 0..n {
         let (v0, v1) = (k * h / n, (k + 1) * h / n);
@@ -141,7 +145,7 @@ pub fn lens_map_counted(model: &CameraModel, threads: usize) -> (Vec<Option<(i64
 
 /// The lens map's rows `v0..` into `out` (whole rows); returns the number of pixels solved
 /// exactly.
-fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Option<(i64, i64)>]) -> usize {
+fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Source]) -> usize {
     let mut exact = 0;
     let d = model.distortion;
     let und = model.undistorted();
@@ -158,7 +162,7 @@ fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Option<(i64, i64)>])
         let mut hist = [(0.0, 0.0); 3];
         let mut known = 0usize;
         let mut jinv: Option<[f64; 4]> = None;
-        for u in 0..w {
+        for (u, slot) in out.iter_mut().enumerate() {
             if u % JACOBIAN_EVERY_PX == 0 {
                 jinv = (known > 0)
                     .then(|| inverse_jacobian(&d, hist[0].0, hist[0].1))
@@ -208,7 +212,7 @@ fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Option<(i64, i64)>])
                     }
                 }
             };
-            out[u] = cell;
+            *slot = cell;
             match sol {
                 Some(p) => {
                     hist = [p, hist[0], hist[1]];
