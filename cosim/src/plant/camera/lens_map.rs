@@ -4,10 +4,12 @@
 //! The exact map inverts the distortion per pixel with the controller's own solver
 //! ([`CameraModel::pixel_to_normalized`]: a fixed 20 fixed-point iterations, ~1200 instructions
 //! a pixel). [`lens_map`] gives the same integers for a fraction of the cost by continuation
-//! along each row: the first three pixels of a row are solved exactly; every further pixel starts
-//! from the quadratic extrapolation of the three previous solutions and takes one chord (simplified
-//! Newton) step on the forward model [`Distortion::distort`], with the inverse Jacobian
-//! re-evaluated every [`JACOBIAN_EVERY_PX`] columns. The step's size bounds the error left after
+//! down each column: the first three rows of a band are solved exactly; every further pixel
+//! starts from the quadratic extrapolation of the three solutions above it and takes one chord
+//! (simplified Newton) step on the forward model [`Distortion::distort`], with the inverse
+//! Jacobian re-evaluated per row every [`JACOBIAN_EVERY_PX`] columns (continuing down columns
+//! rather than along rows leaves no dependency chain between the pixels of a row, so they
+//! pipeline). The step's size bounds the error left after
 //! it (the chord step contracts the error by a factor far above 2 with so fresh a Jacobian), so
 //! a pixel takes the fast result only when each undistorted coordinate is farther than
 //! [`ROUNDING_MARGIN_PX`] plus that bound from a half-integer, i.e. when rounding it cannot
@@ -94,11 +96,12 @@ fn forward(d: &Distortion, x: f64, y: f64) -> (f64, f64) {
     (xd, yd)
 }
 
-/// `floor(c)` for finite `|c| < 2^52` without a library call.
+/// The integer nearest to `c` (ties to even) for `|c| < 2^51`, without a library call: adding
+/// and subtracting 1.5 · 2^52 rounds away the fraction (Rust does not reassociate the two).
 #[inline]
-fn floor(c: f64) -> f64 {
-    let t = c as i64 as f64;
-    if t > c { t - 1.0 } else { t }
+fn nearest(c: f64) -> f64 {
+    const M: f64 = 6_755_399_441_055_744.0;
+    (c + M) - M
 }
 
 /// The lens map, equal to [`lens_map_exact`] (see the module doc) at a fraction of its cost,
@@ -153,27 +156,29 @@ fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Source]) -> usize {
     let w = model.width_px as usize;
     // Normalised error to undistorted pixels (a bound on the pixel error of a normalised one).
     let px_per_unit = k.fx_px.abs() + k.skew_px.abs() + k.fy_px.abs();
+    // Per column: the normalised solutions of the three rows above (newest first) and how many
+    // of the latest ones are known (a pixel without a solution resets it). Continuing down the
+    // columns keeps the pixels of a row independent of each other (no loop-carried chain).
+    let mut hist = vec![[(0.0, 0.0); 3]; w];
+    let mut known = vec![0u8; w];
+    let mut jinvs = vec![None; w.div_ceil(JACOBIAN_EVERY_PX)];
     for (dv, out) in out.chunks_exact_mut(w).enumerate() {
         let v = v0 + dv;
         // Same expressions as `CameraModel::pixel_to_normalized`.
         let yd = (v as f64 - k.cy_px) / k.fy_px;
-        // The normalised solutions of the previous three pixels of the row (newest first) and
-        // how many of the latest ones are known (a pixel without a solution resets it).
-        let mut hist = [(0.0, 0.0); 3];
-        let mut known = 0usize;
-        let mut jinv: Option<[f64; 4]> = None;
+        for (b, j) in jinvs.iter_mut().enumerate() {
+            let u = b * JACOBIAN_EVERY_PX;
+            *j = (known[u] > 0)
+                .then(|| inverse_jacobian(&d, hist[u][0].0, hist[u][0].1))
+                .flatten();
+        }
         for (u, slot) in out.iter_mut().enumerate() {
-            if u % JACOBIAN_EVERY_PX == 0 {
-                jinv = (known > 0)
-                    .then(|| inverse_jacobian(&d, hist[0].0, hist[0].1))
-                    .flatten();
-            }
+            let jinv = jinvs[u / JACOBIAN_EVERY_PX];
             let xd = (u as f64 - k.cx_px - k.skew_px * yd) / k.fx_px;
             let fast = match jinv {
-                Some(m) if known >= 3 => {
-                    // Quadratic extrapolation from the three previous pixels, then one chord
-                    // step.
-                    let [(x1, y1), (x2, y2), (x3, y3)] = hist;
+                Some(m) if known[u] >= 3 => {
+                    // Quadratic extrapolation from the three rows above, then one chord step.
+                    let [(x1, y1), (x2, y2), (x3, y3)] = hist[u];
                     let (gx, gy) = (3.0 * (x1 - x2) + x3, 3.0 * (y1 - y2) + y3);
                     let (cx, cy) = forward(&d, gx, gy);
                     let (rx, ry) = (xd - cx, yd - cy);
@@ -186,14 +191,12 @@ fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Source]) -> usize {
                     // it by far more than 2 where the Jacobian is this fresh).
                     let err_px = (sx.abs() + sy.abs()) * px_per_unit;
                     let margin = ROUNDING_MARGIN_PX + err_px;
-                    let ok = |c: f64| c.abs() < 1e15 && (c - floor(c) - 0.5).abs() > margin;
-                    (err_px < MAX_STEP_PX && ok(uu) && ok(vv)).then(|| {
-                        let r = |c: f64| {
-                            let f = floor(c);
-                            (f + if c - f >= 0.5 { 1.0 } else { 0.0 }) as i64
-                        };
-                        ((r(uu), r(vv)), (x, y))
-                    })
+                    // Nearest integers, and whether each coordinate is farther than the margin
+                    // from a half-integer (so `round` would give the same).
+                    let (nu, nv) = (nearest(uu), nearest(vv));
+                    let clear = |c: f64, n: f64| c.abs() < 1e15 && 0.5 - (c - n).abs() > margin;
+                    (err_px < MAX_STEP_PX && clear(uu, nu) && clear(vv, nv))
+                        .then(|| ((nu as i64, nv as i64), (x, y)))
                 }
                 _ => None,
             };
@@ -215,10 +218,11 @@ fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Source]) -> usize {
             *slot = cell;
             match sol {
                 Some(p) => {
-                    hist = [p, hist[0], hist[1]];
-                    known += 1;
+                    let h = &mut hist[u];
+                    *h = [p, h[0], h[1]];
+                    known[u] = known[u].saturating_add(1);
                 }
-                None => known = 0,
+                None => known[u] = 0,
             }
         }
     }
@@ -274,7 +278,7 @@ mod tests {
             let exact = lens_map_exact(&m);
             for threads in [1, 2, 3] {
                 let (fast, solved_exactly) = lens_map_counted(&m, threads);
-                // Three per row, where rounding is close (more often in small frames, where the
+                // Three rows per band, where rounding is close (more often in small frames, where the
                 // map bends more per pixel) and, for the strong lenses, in the corners where the
                 // exact solver contracts slowly: the fast path does the rest.
                 let share = match (name.starts_with("paper"), m.width_px >= 320) {
@@ -282,7 +286,7 @@ mod tests {
                     (false, _) => 10,
                     (true, false) => 5,
                 };
-                let most = 3 * m.height_px as usize + exact.len() / share;
+                let most = 3 * threads * m.width_px as usize + exact.len() / share;
                 assert!(
                     solved_exactly < most,
                     "{name}: {solved_exactly} solved exactly"
