@@ -238,13 +238,7 @@ impl PlantRig {
             self.world
                 .clearance([fp.x_m, fp.y_m], fp.heading_rad, r.length_m, r.width_m);
         let lidar_min_m = match self.scan() {
-            Some(scan) => {
-                let view = scan.view();
-                scan.ranges_m
-                    .iter()
-                    .filter(|r| view.is_valid_range(**r))
-                    .fold(f64::INFINITY, |m, r| m.min(*r as f64))
-            }
+            Some(scan) => min_valid_range_m(scan) as f64,
             None => f64::INFINITY,
         };
         Observation {
@@ -260,5 +254,78 @@ impl PlantRig {
     pub fn advance(&mut self, wheel_radps: [f64; 2]) {
         self.drive.step(wheel_radps, self.scenario.period_s);
         self.step += 1;
+    }
+}
+
+/// The shortest usable return of `scan` (`f32::INFINITY` when there is none), with
+/// [`ScanView::is_valid_range`]'s rule written branch-free so the loop over 3200 beams
+/// vectorises (it was a filter + fold of ~16 instructions per beam, a third of the
+/// simulator's own per-step cost in LiDAR-only runs).
+///
+/// [`ScanView::is_valid_range`]: agrinav_controller::lidar::ScanView::is_valid_range
+fn min_valid_range_m(scan: &Scan) -> f32 {
+    let (lo, hi) = (scan.range_min_m, scan.range_max_m);
+    // NaN fails every comparison and ±inf fails one of the bounds (or `> 0`), as in
+    // `is_valid_range`. Positive finite floats order like their bit patterns, so the minimum is
+    // an integer minimum (which vectorises; a float min-reduction does not without fast-math).
+    let inf_bits = f32::INFINITY.to_bits() as i32;
+    let min_bits = scan.ranges_m.iter().fold(inf_bits, |m, &r| {
+        let ok = r > 0.0 && r >= lo && r <= hi && r.is_finite();
+        m.min(if ok { r.to_bits() as i32 } else { inf_bits })
+    });
+    f32::from_bits(min_bits as u32)
+}
+
+#[cfg(test)]
+mod min_range_tests {
+    use super::*;
+
+    /// Pinned to the controller's own validity rule on awkward values.
+    #[test]
+    fn min_valid_range_follows_is_valid_range() {
+        let awkward = [
+            0.0f32,
+            -0.0,
+            -1.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            0.049,
+            0.05,
+            0.3,
+            12.0,
+            30.0,
+            30.01,
+            f32::MIN_POSITIVE,
+        ];
+        let mut state = 0x9e37_79b9_u32;
+        for trial in 0..200 {
+            let n = trial % 17;
+            let ranges: Vec<f32> = (0..n)
+                .map(|_| {
+                    state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    awkward[(state >> 16) as usize % awkward.len()]
+                })
+                .collect();
+            let lo = if trial % 3 == 0 { 0.0 } else { 0.05 };
+            let scan = Scan {
+                range_min_m: lo,
+                range_max_m: 30.0,
+                ranges_m: ranges,
+                ..Scan::default()
+            };
+            let view = scan.view();
+            let want = scan
+                .ranges_m
+                .iter()
+                .filter(|r| view.is_valid_range(**r))
+                .fold(f64::INFINITY, |m, r| m.min(*r as f64));
+            assert_eq!(
+                (min_valid_range_m(&scan) as f64).to_bits(),
+                want.to_bits(),
+                "{:?}",
+                scan.ranges_m
+            );
+        }
     }
 }
