@@ -112,7 +112,8 @@ impl StepRecord {
 
     /// Appends one CSV line (fixed decimals, so the same run gives the same bytes).
     pub fn write_csv(&self, out: &mut String) {
-        let _ = write!(out, "{},", self.step);
+        push_digits(out, self.step, 1);
+        out.push(',');
         let cols = [
             (self.t_s, 1),
             (self.x_m, 4),
@@ -147,11 +148,79 @@ impl StepRecord {
 
 /// Writes `v` with `decimals` decimals, without the sign of a value that rounds to zero
 /// ("-0.000" becomes "0.000").
+///
+/// The bytes are exactly those of `format!("{v:.decimals$}")` (round half to even on the exact
+/// binary value), computed in integers for the finite values a CSV row holds: `core::fmt`'s
+/// exact-decimal path cost ~1600 instructions per number, a fifth of the simulator's own cost
+/// per step in LiDAR-only runs. Other values go through `core::fmt`.
 fn push_fixed(out: &mut String, v: f64, decimals: usize) {
-    let start = out.len();
-    let _ = write!(out, "{v:.decimals$}");
-    if out[start..].starts_with('-') && out[start + 1..].bytes().all(|b| b == b'0' || b == b'.') {
-        out.remove(start);
+    if !push_fixed_exact(out, v, decimals) {
+        let start = out.len();
+        let _ = write!(out, "{v:.decimals$}");
+        if out[start..].starts_with('-') && out[start + 1..].bytes().all(|b| b == b'0' || b == b'.')
+        {
+            out.remove(start);
+        }
+    }
+}
+
+/// [`push_fixed`] for finite `|v| < 2^40` and `decimals <= 4`; false (nothing written) otherwise.
+fn push_fixed_exact(out: &mut String, v: f64, decimals: usize) -> bool {
+    const POW10: [u128; 5] = [1, 10, 100, 1000, 10_000];
+    if decimals >= POW10.len() || !v.is_finite() || v.abs() >= (1u64 << 40) as f64 {
+        return false;
+    }
+    let bits = v.to_bits();
+    let biased_exp = ((bits >> 52) & 0x7ff) as i32;
+    let fraction = bits & ((1u64 << 52) - 1);
+    // v = mantissa · 2^(-shift), exactly.
+    let (mantissa, shift) = if biased_exp == 0 {
+        (fraction, 1074)
+    } else {
+        (fraction | (1u64 << 52), 1075 - biased_exp)
+    };
+    let scaled = mantissa as u128 * POW10[decimals];
+    let q = if shift <= 0 {
+        // |v| < 2^40 and mantissa ≥ 2^52 when shift ≤ 0: no such v.
+        scaled << (-shift) as u32
+    } else if shift >= 120 {
+        // scaled < 2^67 < half of 2^shift: rounds to zero.
+        0
+    } else {
+        let q = scaled >> shift as u32;
+        let rem = scaled & ((1u128 << shift as u32) - 1);
+        let half = 1u128 << (shift as u32 - 1);
+        if rem > half || (rem == half && q & 1 == 1) {
+            q + 1
+        } else {
+            q
+        }
+    };
+    // q ≤ 2^40 · 10^4 < 2^54.
+    let q = q as u64;
+    let pow = POW10[decimals] as u64;
+    if v.is_sign_negative() && q != 0 {
+        out.push('-');
+    }
+    push_digits(out, q / pow, 1);
+    if decimals > 0 {
+        out.push('.');
+        push_digits(out, q % pow, decimals);
+    }
+    true
+}
+
+/// Writes `n` in decimal, zero-padded to at least `min_digits` digits.
+fn push_digits(out: &mut String, mut n: u64, min_digits: usize) {
+    let mut buf = [b'0'; 24];
+    let mut i = buf.len();
+    while n > 0 || buf.len() - i < min_digits {
+        i -= 1;
+        buf[i] = b'0' + (n % 10) as u8;
+        n /= 10;
+    }
+    for &b in &buf[i..] {
+        out.push(b as char);
     }
 }
 
@@ -373,6 +442,71 @@ pub fn judge(s: &RunSummary, c: &Criteria) -> Vec<String> {
 mod tests {
     use super::*;
     use crate::plant::track::Track;
+
+    /// The integer formatter gives `core::fmt`'s bytes (round half to even on the exact value,
+    /// "-0.000" without its sign) on ties, tiny, subnormal, negative, large and random values.
+    #[test]
+    fn push_fixed_matches_core_fmt() {
+        fn reference(v: f64, d: usize) -> String {
+            let s = format!("{v:.d$}");
+            if s.starts_with('-') && s[1..].bytes().all(|b| b == b'0' || b == b'.') {
+                s[1..].to_string()
+            } else {
+                s
+            }
+        }
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            1.5,
+            2.5,
+            -2.5,
+            0.25,
+            0.125,
+            0.0625,
+            -0.0625,
+            0.00005,
+            0.00015,
+            1.0005,
+            9.99995,
+            -9.99995,
+            1e-300,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            (1u64 << 40) as f64 - 0.5,
+            (1u64 << 40) as f64,
+            1e15,
+            f64::MAX,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        // Exact ties k / 2^j at every decimal position, and random bit patterns.
+        for j in 0..20 {
+            for k in [1i64, 3, 5, 7, 11, 12_345, -3, -12_345] {
+                values.push(k as f64 / (1u64 << j) as f64);
+            }
+        }
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        for _ in 0..20_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let v = f64::from_bits(state);
+            values.push(v);
+            // Magnitudes a CSV row holds.
+            values.push((state >> 11) as f64 / (1u64 << 53) as f64 * 200.0 - 100.0);
+        }
+        for &v in &values {
+            for d in 0..=5 {
+                let mut got = String::new();
+                push_fixed(&mut got, v, d);
+                assert_eq!(got, reference(v, d), "{v:e} with {d} decimals");
+            }
+        }
+    }
 
     fn rec(step: u64, y: f64, heading: f64, rpm: [f64; 2], clearance: f64) -> StepRecord {
         let t = Track::from_points(&[[0.0, 0.0], [10.0, 0.0]], 0.35, [0, 0, 255]).unwrap();
