@@ -127,11 +127,13 @@ fn sensor_models(n: i64) {
     let exact_ms = t0.elapsed().as_secs_f64() * 1e3;
     let mut fast_ms = Vec::new();
     let mut same = true;
+    let mut solved_exactly = 0;
     for threads in [1, 2] {
         let t0 = Instant::now();
-        let fast = lens_map::lens_map(&model, threads);
+        let (fast, n) = lens_map::lens_map_counted(&model, threads);
         fast_ms.push(t0.elapsed().as_secs_f64() * 1e3);
         same &= fast == exact;
+        solved_exactly = n;
     }
     let t0 = Instant::now();
     let cam = CameraRenderer::new(model, sc.camera.noise_sigma, 1);
@@ -182,7 +184,9 @@ fn sensor_models(n: i64) {
     // The last frame of each thread count (the same frame number: equal sums expected).
     let sums: Vec<String> = sums.iter().map(|s| format!("{s:016x}")).collect();
     println!(
-        "\nlens maps equal: {same}; frame checksums ({thread_counts:?} threads): {}",
+        "\nlens maps equal: {same} (pixels solved exactly on 2 threads: {solved_exactly} of {}); \
+         frame checksums ({thread_counts:?} threads): {}",
+        exact.len(),
         sums.join(" ")
     );
 }
