@@ -969,7 +969,7 @@ mod tests {
 
     const BLUE: [u8; 3] = [40, 90, 200];
 
-    fn model(w: u32, h: u32) -> CameraModel {
+    pub(super) fn model(w: u32, h: u32) -> CameraModel {
         CameraModel::paper(Mounting {
             height_m: 0.5,
             pitch_rad: 30f64.to_radians(),

@@ -232,15 +232,12 @@ fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Source]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use agrinav_controller::vision::camera::Mounting;
+    use crate::plant::camera::tests::model;
+    use agrinav_controller::vision::camera::PAPER_FRAME_SIZE_PX;
 
-    fn mounting() -> Mounting {
-        Mounting {
-            height_m: 0.5,
-            pitch_rad: 30f64.to_radians(),
-            x_m: 0.15,
-            y_m: 0.0,
-        }
+    /// The paper's camera at its own frame size (the renderer tests' mounting).
+    fn paper() -> CameraModel {
+        model(PAPER_FRAME_SIZE_PX.0, PAPER_FRAME_SIZE_PX.1)
     }
 
     /// The fast map gives exactly the exact per-pixel inverse's integers: the paper's lens at
@@ -248,7 +245,7 @@ mod tests {
     /// tangential terms) on a wider field of view.
     #[test]
     fn lens_map_matches_the_exact_per_pixel_inverse() {
-        let paper = CameraModel::paper(mounting());
+        let paper = paper();
         let mut wide = paper;
         wide.intrinsics.fx_px = 1400.0;
         wide.intrinsics.fy_px = 1405.0;
@@ -309,7 +306,7 @@ mod tests {
     /// both maps (the fast map falls back to the exact solver next to invalid nodes).
     #[test]
     fn lens_map_keeps_the_exact_valid_region() {
-        let mut m = CameraModel::paper(mounting()).scaled_to(200, 150);
+        let mut m = paper().scaled_to(200, 150);
         m.intrinsics.fx_px = 60.0;
         m.intrinsics.fy_px = 60.0;
         m.distortion = Distortion {
