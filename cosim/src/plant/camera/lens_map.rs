@@ -196,7 +196,7 @@ fn lens_map_rows(model: &CameraModel, v0: usize, out: &mut [Source]) -> usize {
                     let (nu, nv) = (nearest(uu), nearest(vv));
                     let clear = |c: f64, n: f64| c.abs() < 1e15 && 0.5 - (c - n).abs() > margin;
                     (err_px < MAX_STEP_PX && clear(uu, nu) && clear(vv, nv))
-                        .then(|| ((nu as i64, nv as i64), (x, y)))
+                        .then_some(((nu as i64, nv as i64), (x, y)))
                 }
                 _ => None,
             };
