@@ -13,7 +13,8 @@
 //! it (the chord step contracts the error by a factor far above 2 with so fresh a Jacobian), so
 //! a pixel takes the fast result only when each undistorted coordinate is farther than
 //! [`ROUNDING_MARGIN_PX`] plus that bound from a half-integer, i.e. when rounding it cannot
-//! differ from rounding the exact root; otherwise it is solved exactly (under 1 % of pixels).
+//! differ from rounding the exact root; otherwise it is solved exactly (for the paper's lens at
+//! 640×480: no pixel beyond the first three rows of each band).
 //! Where the exact solver's fixed-point iteration contracts slowly (rate above
 //! [`MAX_CONTRACTION`], so that its 20 iterations might not have converged to well within the
 //! margin) or the Jacobian is singular, pixels are solved exactly too. The exact solver's
