@@ -22,7 +22,8 @@
 //! solved exactly from the 32.32 fixed-point texture step, so it equals stepping pixel by
 //! pixel); a last pass adds the noise with saturating byte arithmetic (vectorised by the
 //! compiler). Every output pixel is coloured by the same arithmetic whichever band holds it, so
-//! frames are bit-identical for any thread count. With one thread a frame allocates nothing;
+//! frames are bit-identical for any thread count. With one thread a frame allocates nothing (once
+//! the row scratch has grown);
 //! with more, it runs its bands in a `std::thread::scope` (one spawn per extra thread).
 //!
 //! Noise: a table of [`NOISE_TABLE_BYTES`] N(0, σ²) samples (each one of the 256 quantiles of
@@ -385,7 +386,7 @@ impl CameraRenderer {
         // The lens map as runs of output pixels with consecutive sources in one virtual row.
         let mut runs: Vec<Run> = Vec::new();
         let mut row_runs = Vec::with_capacity(h + 1);
-        for (v, line) in src.chunks_exact(w).enumerate() {
+        for (v, line) in src.chunks_exact(w.max(1)).enumerate() {
             row_runs.push(runs.len());
             let mut open: Option<Run> = None;
             for (u, s) in line.iter().enumerate() {
@@ -409,7 +410,7 @@ impl CameraRenderer {
             }
             runs.extend(open);
         }
-        row_runs.push(runs.len());
+        row_runs.resize(h + 1, runs.len());
         // The ground line of each virtual row, from two columns far apart (exactly affine).
         let span = (virt_w.max(2) - 1) as f64;
         let rows = (0..virt_h)
@@ -475,7 +476,7 @@ impl CameraRenderer {
     /// renders on the calling thread). The frames do not depend on it.
     pub fn set_threads(&mut self, threads: usize) {
         let (w, h) = (self.model.width_px as usize, self.model.height_px as usize);
-        let n = threads.clamp(1, h);
+        let n = threads.clamp(1, h.max(1));
         let (vw, vh) = (self.virt_w, self.virt_h);
         self.bands = (0..n)
             .map(|k| {
@@ -646,21 +647,20 @@ impl CameraRenderer {
             rng: self.rng,
             frame_no: self.frame_no,
         };
-        // Split the frame into the bands' output rows.
-        let mut outs = Vec::with_capacity(self.bands.len());
-        let mut rest = &mut self.frame[..];
-        for band in &self.bands {
-            let (out, tail) = rest.split_at_mut((band.row1 - band.row0) * ctx.frame_w * 3);
-            outs.push(out);
-            rest = tail;
-        }
         if let [band] = &mut self.bands[..] {
-            band.render(&ctx, outs.pop().expect("one band"));
+            band.render(&ctx, &mut self.frame);
         } else {
             std::thread::scope(|scope| {
-                let mut jobs = self.bands.iter_mut().zip(outs);
-                let (first, first_out) = jobs.next().expect("bands");
-                for (band, out) in jobs {
+                // Each band's output rows, split off the frame in order.
+                let mut rest = &mut self.frame[..];
+                let mut bands = self.bands.iter_mut();
+                let first = bands.next().expect("bands");
+                let (first_out, tail) =
+                    rest.split_at_mut((first.row1 - first.row0) * ctx.frame_w * 3);
+                rest = tail;
+                for band in bands {
+                    let (out, tail) = rest.split_at_mut((band.row1 - band.row0) * ctx.frame_w * 3);
+                    rest = tail;
                     let ctx = &ctx;
                     scope.spawn(move || band.render(ctx, out));
                 }
@@ -1226,6 +1226,19 @@ mod tests {
             let cell = |j: usize| f.wrapping_add(d.wrapping_mul(j as u64)) >> 32;
             assert!((0..n).all(|j| cell(j) == cell(0)), "{f:x} {d:x} {max}: {n}");
             assert!(n == max || cell(n) != cell(0), "{f:x} {d:x} {max}: {n}");
+        }
+    }
+
+    /// A degenerate model (a zero-sized frame) renders an empty frame instead of panicking.
+    #[test]
+    fn zero_sized_frames_do_not_panic() {
+        for (w, h) in [(0, 0), (0, 10), (10, 0)] {
+            let mut m = model(64, 48);
+            (m.width_px, m.height_px) = (w, h);
+            let mut r = CameraRenderer::new(m, 2.0, 1);
+            r.set_threads(3);
+            r.render(&world(), Pose2::default(), 1.0);
+            assert!(r.frame_bytes().is_empty());
         }
     }
 

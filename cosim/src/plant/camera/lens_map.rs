@@ -121,6 +121,9 @@ pub fn lens_map_counted(model: &CameraModel, threads: usize) -> (Vec<Option<(i64
         return (out, n);
     }
     let (w, h) = (model.width_px as usize, model.height_px as usize);
+    if w == 0 || h == 0 {
+        return (Vec::new(), 0);
+    }
     let n = threads.clamp(1, h);
     let mut out = vec![None; w * h];
     let mut bands: Vec<(usize, &mut [Source])> = Vec::with_capacity(n);
