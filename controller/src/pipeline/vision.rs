@@ -371,7 +371,7 @@ impl VisionPipeline {
             // No split exists: nothing is track.
             self.binary.fill(0);
         }
-        erode_diamond(
+        let track_pixels = erode_diamond(
             &self.binary,
             w,
             h,
@@ -379,7 +379,6 @@ impl VisionPipeline {
             &mut self.eroded,
             &mut self.erosion,
         );
-        let track_pixels = self.eroded.iter().map(|&v| u64::from(v)).sum::<u64>();
 
         // Stage 6: scan lines (Eq. 26) and the fuzzy controller (Eq. 27–30).
         let out = &mut self.outcome;

@@ -2,52 +2,65 @@
 //! pixels outside the frame counting as set (MATLAB `imerode` / OpenCV's default border value).
 //!
 //! A ⊖ B = {z | B_z ⊆ A} keeps exactly the pixels whose city-block (L1) distance to the nearest
-//! *unset* pixel inside the frame exceeds R. That distance is separable, min over rows k of
-//! (horizontal distance in row k) + |y − k|, so two 1-D passes along rows and two along columns
-//! give it exactly: O(1) per pixel whatever R (the paper's R = 25 would cost 1301 comparisons per
-//! pixel done directly). Distances saturate at R + 1.
+//! *unset* pixel inside the frame exceeds R. The diamond of radius R is the Minkowski sum of R
+//! crosses (the radius-1 diamond), so A ⊖ B is R successive erosions by the 3×3 cross. Forcing
+//! the outside back to "set" after every step changes nothing: the frame is a rectangle, and
+//! between two pixels of a rectangle a shortest 4-connected path (|dx| + |dy| steps) always stays
+//! inside it, so "within L1 distance k of an unset pixel" is the same whether or not paths may
+//! leave the frame.
+//!
+//! Change (speed, same result): until 2026-12-13 this module computed the L1 distance with two
+//! row passes and two column passes of saturating byte counters (≈33 instructions per pixel at
+//! R = 25, the row passes being serial). Now the mask is packed 64 pixels to a `u64` word and the
+//! R cross erosions are bitwise AND / shift on words: one step is ≈12 word operations per 64
+//! pixels, so R = 25 costs ≈5 operations per pixel plus packing and unpacking, and the working
+//! set (two bit planes, 38 KB at 640×480) stays in L1/L2. A step after which nothing can change
+//! is skipped: after `w + h` steps the result is final (every pixel of the frame is within
+//! L1 distance w + h − 2 of every other), so huge R cost no more than that.
 
-/// Reusable scratch of [`erode_diamond`].
+/// Reusable scratch of [`erode_diamond`]: two bit planes, `(h + 2)` rows of `words + 2` words,
+/// with a frame of all-ones words (the outside counts as set) around the data.
 #[derive(Debug, Clone, Default)]
 pub struct ErosionScratch {
-    d8: Vec<u8>,
-    d16: Vec<u16>,
-    row8: Vec<u8>,
-    row16: Vec<u16>,
+    cur: Vec<u64>,
+    next: Vec<u64>,
 }
 
-/// Saturating distance counters (`u8` for R < 255, else `u16`).
-trait Dist: Copy + Ord + Default {
-    /// `v` saturated to the type.
-    fn from_u32_sat(v: u32) -> Self;
-    /// `self + 1`, saturating.
-    fn inc(self) -> Self;
+/// `SPREAD[b]`: the 8 bits of `b` as 8 bytes 0/1, bit k in byte k (little-endian).
+const SPREAD: [u64; 256] = {
+    let mut t = [0u64; 256];
+    let mut b = 0;
+    while b < 256 {
+        let mut k = 0;
+        while k < 8 {
+            if b & (1 << k) != 0 {
+                t[b] |= 1 << (8 * k);
+            }
+            k += 1;
+        }
+        b += 1;
+    }
+    t
+};
+
+/// Bit 0 of each byte of `v` moved to bit k (byte k), by one multiply: the 8 partial products
+/// land in distinct bits of the top byte, so no carries.
+#[inline(always)]
+fn gather_byte_bits(v: u64) -> u64 {
+    (v & 0x0101_0101_0101_0101).wrapping_mul(0x0102_0408_1020_4080) >> 56
 }
 
-impl Dist for u8 {
-    fn from_u32_sat(v: u32) -> u8 {
-        v.min(u32::from(u8::MAX)) as u8
-    }
-    fn inc(self) -> u8 {
-        self.saturating_add(1)
-    }
-}
-
-impl Dist for u16 {
-    fn from_u32_sat(v: u32) -> u16 {
-        v.min(u32::from(u16::MAX)) as u16
-    }
-    fn inc(self) -> u16 {
-        self.saturating_add(1)
-    }
+/// Each byte of `v` becomes 1 if nonzero, else 0 (OR of its bits folded into bit 0).
+#[inline(always)]
+fn bytes_nonzero(v: u64) -> u64 {
+    let t = v | (v >> 4);
+    let t = t | (t >> 2);
+    (t | (t >> 1)) & 0x0101_0101_0101_0101
 }
 
 /// Eq. (25): `dst = mask ⊖ diamond(r)`. `mask` is packed `w`×`h`, nonzero = set; `dst` gets 1/0.
-/// A `mask` shorter than `w·h` leaves `dst` empty.
-///
-/// Memory traffic is two passes over the frame: each row's horizontal distances are finished in a
-/// row buffer and folded straight into the downward column pass; the upward pass thresholds as it
-/// goes. Distances are `u8` when R < 255 (the usual case), `u16` otherwise (R is capped at 65534).
+/// Returns the number of set pixels of `dst`. A `mask` shorter than `w·h` leaves `dst` empty
+/// (and returns 0).
 pub fn erode_diamond(
     mask: &[u8],
     w: usize,
@@ -55,141 +68,103 @@ pub fn erode_diamond(
     r: u32,
     dst: &mut Vec<u8>,
     scratch: &mut ErosionScratch,
-) {
+) -> u64 {
     let n = w * h;
     if mask.len() < n || n == 0 {
         dst.clear();
-        return;
+        return 0;
     }
     dst.resize(n, 0);
-    if r == 0 {
-        for (d, &m) in dst.iter_mut().zip(mask) {
-            *d = u8::from(m != 0);
-        }
-        return;
+    let words = w.div_ceil(64);
+    let stride = words + 2;
+    let len = stride * (h + 2);
+    // Bits of the last word beyond the width: always set (outside the frame).
+    let pad = if w % 64 == 0 { 0 } else { !0u64 << (w % 64) };
+    for plane in [&mut scratch.cur, &mut scratch.next] {
+        plane.clear();
+        plane.resize(len, !0);
     }
-    if r < 255 {
-        erode_with(&mask[..n], w, h, r, dst, &mut scratch.d8, &mut scratch.row8);
-    } else {
-        erode_with(
-            &mask[..n],
-            w,
-            h,
-            r,
-            dst,
-            &mut scratch.d16,
-            &mut scratch.row16,
-        );
+    pack(&mask[..n], w, h, stride, pad, &mut scratch.cur);
+    let steps = (r as usize).min(w + h);
+    for _ in 0..steps {
+        cross_step(&scratch.cur, &mut scratch.next, words, h, pad);
+        std::mem::swap(&mut scratch.cur, &mut scratch.next);
+    }
+    unpack(&scratch.cur, w, h, stride, pad, dst)
+}
+
+/// Packs `mask` (nonzero = set) into the data words of `plane` (row y at `(y + 1)·stride + 1`),
+/// bit j of word i being pixel `64 i + j`; bits past the width are set.
+fn pack(mask: &[u8], w: usize, h: usize, stride: usize, pad: u64, plane: &mut [u64]) {
+    let words = w.div_ceil(64);
+    for y in 0..h {
+        let src = &mask[y * w..(y + 1) * w];
+        let out = &mut plane[(y + 1) * stride + 1..(y + 1) * stride + 1 + words];
+        let mut chunks = src.chunks_exact(64);
+        for (o, c) in out.iter_mut().zip(&mut chunks) {
+            let mut word = 0u64;
+            for (k, b) in c.chunks_exact(8).enumerate() {
+                let v = u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
+                word |= gather_byte_bits(bytes_nonzero(v)) << (8 * k);
+            }
+            *o = word;
+        }
+        let rest = chunks.remainder();
+        if !rest.is_empty() {
+            let mut word = pad;
+            for (j, &m) in rest.iter().enumerate() {
+                word |= u64::from(m != 0) << j;
+            }
+            out[words - 1] = word;
+        }
     }
 }
 
-fn erode_with<T: Dist>(
-    mask: &[u8],
-    w: usize,
-    h: usize,
-    r: u32,
-    dst: &mut [u8],
-    dist: &mut Vec<T>,
-    row: &mut Vec<T>,
-) {
-    let cap = T::from_u32_sat(r.saturating_add(1));
-    let rr = T::from_u32_sat(r);
-    dist.resize(w * h, T::default());
-    // Rows are done four at a time: four independent dependency chains keep the core busy
-    // (one chain alone waits on its own add/min latency at every pixel).
-    row.resize(4 * w, T::default());
-    let mut y = 0;
-    while y < h {
-        let k = (h - y).min(4);
-        horizontal_rows(&mask[y * w..(y + k) * w], w, k, cap, &mut row[..k * w]);
-        for (j, g) in row[..k * w].chunks_exact(w).enumerate() {
-            // Columns, downwards: D(y) = min(g(y), D(y − 1) + 1).
-            let yy = y + j;
-            let (done, rest) = dist.split_at_mut(yy * w);
-            let out = &mut rest[..w];
-            if yy == 0 {
-                out.copy_from_slice(g);
-            } else {
-                let prev = &done[(yy - 1) * w..];
-                for ((o, &gv), &p) in out.iter_mut().zip(g).zip(prev) {
-                    *o = gv.min(p.inc());
-                }
+/// One erosion by the 3×3 cross: a data bit stays set iff it and its four neighbours are set
+/// (the all-ones frame around the data supplies the outside). Bits past the width are set again.
+fn cross_step(cur: &[u64], next: &mut [u64], words: usize, h: usize, pad: u64) {
+    let stride = words + 2;
+    for y in 1..=h {
+        let up = &cur[(y - 1) * stride + 1..][..words];
+        let down = &cur[(y + 1) * stride + 1..][..words];
+        let row = &cur[y * stride..][..stride];
+        let (left, mid, right) = (&row[..words], &row[1..=words], &row[2..]);
+        let out = &mut next[y * stride + 1..][..words];
+        for i in 0..words {
+            let a = mid[i];
+            // Pixel x − 1 is bit j − 1 (or bit 63 of the word before), x + 1 is bit j + 1.
+            let west = (a << 1) | (left[i] >> 63);
+            let east = (a >> 1) | (right[i] << 63);
+            out[i] = a & west & east & up[i] & down[i];
+        }
+        out[words - 1] |= pad;
+    }
+}
+
+/// Unpacks the data words of `plane` into `dst` (1/0 bytes), returning the number of set pixels.
+fn unpack(plane: &[u64], w: usize, h: usize, stride: usize, pad: u64, dst: &mut [u8]) -> u64 {
+    let words = w.div_ceil(64);
+    let mut count = 0u64;
+    for y in 0..h {
+        let src = &plane[(y + 1) * stride + 1..][..words];
+        let out = &mut dst[y * w..(y + 1) * w];
+        let mut chunks = out.chunks_exact_mut(64);
+        for (c, &word) in (&mut chunks).zip(src) {
+            count += u64::from(word.count_ones());
+            for (k, o) in c.chunks_exact_mut(8).enumerate() {
+                o.copy_from_slice(&SPREAD[((word >> (8 * k)) & 0xff) as usize].to_le_bytes());
             }
         }
-        y += k;
-    }
-    let row = &mut row[..w];
-    // Columns, upwards: D(y) = min(D(y), D(y + 1) + 1), thresholded on the fly.
-    let last = (h - 1) * w;
-    row.copy_from_slice(&dist[last..]);
-    for (o, &d) in dst[last..].iter_mut().zip(row.iter()) {
-        *o = u8::from(d > rr);
-    }
-    for y in (0..h - 1).rev() {
-        let cur = &dist[y * w..(y + 1) * w];
-        let out = &mut dst[y * w..(y + 1) * w];
-        for ((o, b), &d) in out.iter_mut().zip(row.iter_mut()).zip(cur) {
-            let v = d.min(b.inc());
-            *b = v;
-            *o = u8::from(v > rr);
+        let rest = chunks.into_remainder();
+        if !rest.is_empty() {
+            let word = src[words - 1] & !pad;
+            count += u64::from(word.count_ones());
+            for (j, o) in rest.iter_mut().enumerate() {
+                *o = ((word >> j) & 1) as u8;
+            }
         }
     }
-}
-
-/// Horizontal distance to the nearest unset pixel of the same row (outside counts as set),
-/// saturating at `cap`, for `k` (1..=4) consecutive rows of `mask` into `out`, interleaved so the
-/// rows' dependency chains overlap.
-fn horizontal_rows<T: Dist>(mask: &[u8], w: usize, k: usize, cap: T, out: &mut [T]) {
-    let step = |run: T, set: bool| {
-        if set {
-            run.inc().min(cap)
-        } else {
-            T::default()
-        }
-    };
-    if k == 4 {
-        let (m0, rest) = mask.split_at(w);
-        let (m1, rest) = rest.split_at(w);
-        let (m2, m3) = rest.split_at(w);
-        let (o0, rest) = out.split_at_mut(w);
-        let (o1, rest) = rest.split_at_mut(w);
-        let (o2, o3) = rest.split_at_mut(w);
-        let mut r = [cap; 4];
-        for x in 0..w {
-            r[0] = step(r[0], m0[x] != 0);
-            r[1] = step(r[1], m1[x] != 0);
-            r[2] = step(r[2], m2[x] != 0);
-            r[3] = step(r[3], m3[x] != 0);
-            o0[x] = r[0];
-            o1[x] = r[1];
-            o2[x] = r[2];
-            o3[x] = r[3];
-        }
-        let mut r = [cap; 4];
-        for x in (0..w).rev() {
-            r[0] = step(r[0], o0[x] != T::default()).min(o0[x]);
-            r[1] = step(r[1], o1[x] != T::default()).min(o1[x]);
-            r[2] = step(r[2], o2[x] != T::default()).min(o2[x]);
-            r[3] = step(r[3], o3[x] != T::default()).min(o3[x]);
-            o0[x] = r[0];
-            o1[x] = r[1];
-            o2[x] = r[2];
-            o3[x] = r[3];
-        }
-        return;
-    }
-    for (m, o) in mask.chunks_exact(w).zip(out.chunks_exact_mut(w)).take(k) {
-        let mut run = cap;
-        for (d, &mv) in o.iter_mut().zip(m) {
-            run = step(run, mv != 0);
-            *d = run;
-        }
-        let mut run = cap;
-        for d in o.iter_mut().rev() {
-            run = step(run, *d != T::default()).min(*d);
-            *d = run;
-        }
-    }
+    count
 }
 
 #[cfg(test)]
@@ -246,5 +221,61 @@ mod tests {
                 assert_eq!(d, naive(&m, w, h, i64::from(r)), "{w}x{h} r={r}");
             }
         }
+    }
+
+    /// xorshift bytes, `density` of 256 set (set values vary: any nonzero byte counts).
+    fn random_mask(w: usize, h: usize, density: u64, seed: u64) -> Vec<u8> {
+        let mut x = seed | 1;
+        (0..w * h)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                if (x >> 8) % 256 < density {
+                    (x as u8) | 1
+                } else {
+                    0
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn bit_packed_rows_match_direct_definition_at_word_edges() {
+        // Widths around the 64-pixel word boundary, sparse and dense holes, R from 0 to larger
+        // than the image; the count returned is the number of set pixels.
+        let (mut d, mut s) = (Vec::new(), ErosionScratch::default());
+        let mut seed = 7;
+        for &(w, h) in &[(63usize, 5usize), (64, 4), (65, 6), (127, 3), (128, 2), (130, 7)] {
+            for density in [250u64, 254, 200] {
+                seed += 1;
+                let m = random_mask(w, h, density, seed);
+                for r in [0u32, 1, 2, 3, 6, 9] {
+                    let count = erode_diamond(&m, w, h, r, &mut d, &mut s);
+                    let want = naive(&m, w, h, i64::from(r));
+                    assert_eq!(d, want, "{w}x{h} density {density} r={r}");
+                    assert_eq!(count, want.iter().map(|&v| u64::from(v)).sum::<u64>());
+                }
+            }
+        }
+        // R beyond w + h: one hole clears everything, no hole keeps everything.
+        let mut m = vec![3u8; 70 * 3];
+        assert_eq!(erode_diamond(&m, 70, 3, 1000, &mut d, &mut s), 210);
+        assert_eq!(d, vec![1; 210]);
+        m[69] = 0;
+        assert_eq!(erode_diamond(&m, 70, 3, 72, &mut d, &mut s), 0);
+        assert_eq!(d, naive(&m, 70, 3, 72));
+        assert_eq!(erode_diamond(&m, 70, 3, u32::MAX, &mut d, &mut s), 0);
+        assert_eq!(d, vec![0; 210]);
+        // All zeros stay zeros; R = 0 normalises any nonzero byte to 1.
+        assert_eq!(erode_diamond(&[0; 65], 65, 1, 0, &mut d, &mut s), 0);
+        assert_eq!(d, vec![0; 65]);
+        let bytes: Vec<u8> = (0..=255u8).collect();
+        assert_eq!(erode_diamond(&bytes, 256, 1, 0, &mut d, &mut s), 255);
+        let want: Vec<u8> = bytes.iter().map(|&b| u8::from(b != 0)).collect();
+        assert_eq!(d, want);
+        // Too short a mask: empty result.
+        assert_eq!(erode_diamond(&[1; 5], 3, 2, 1, &mut d, &mut s), 0);
+        assert!(d.is_empty());
     }
 }

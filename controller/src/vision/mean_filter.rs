@@ -4,6 +4,13 @@
 //! Departure from the paper: the paper (MATLAB `imfilter`) pads with zeros by default, which pulls
 //! the hue towards red (0) along the frame border; the issue asks for replicate, which does not.
 //! Cost is O(1) per pixel whatever the window: running column sums, then a running row sum.
+//!
+//! Change (speed, same result), 2026-12-13: windows up to [`U16_MAX_WIN`] (the auto window is 3
+//! at 640×480, 9 at 1600×1300) now keep the column sums in `u16`, sum the `win` shifted column
+//! rows directly and divide by multiply-high ([`DivU16`]), all loops the compiler turns into
+//! 8-lane SSE2 code; before, the sums were `u32` and the division a table lookup per pixel
+//! (≈15 instructions per pixel at window 3). The rounding is unchanged (half up), checked against
+//! integer division for every sum in the tests.
 
 /// Reusable scratch of [`mean_filter`].
 #[derive(Debug, Clone, Default)]
@@ -14,6 +21,55 @@ pub struct MeanScratch {
     lut: Vec<u8>,
     lut_area: u64,
     sums: Vec<u32>,
+    col16: Vec<u16>,
+    padded16: Vec<u16>,
+    sums16: Vec<u16>,
+    /// The division constants of the last `u16`-path window, `(win, div)`.
+    div16: Option<(usize, Option<DivU16>)>,
+}
+
+/// Largest window whose sums fit `u16` (255·15² + 112 < 2^16), the fast path.
+pub const U16_MAX_WIN: usize = 15;
+
+/// `round(s / area)` (halves up) for window sums `s <= 255·area` in `u16` lanes:
+/// `floor((s + (area − 1)/2) / area)` as `((x · magic) >> 16) >> shift`.
+#[derive(Debug, Clone, Copy)]
+struct DivU16 {
+    bias: u16,
+    magic: u16,
+    shift: u32,
+}
+
+impl DivU16 {
+    /// The constants for an odd `area <= 225`, checked exhaustively over every sum; `None` if
+    /// no 16-bit multiplier is exact (area 1, which needs none: window 1 takes the general path;
+    /// every odd window from 3 to 15 has one, see tests).
+    fn new(area: u32) -> Option<DivU16> {
+        let bias = (area - 1) / 2;
+        let max_x = 255 * area + bias;
+        (0..16u32).find_map(|shift| {
+            let magic = (1u64 << (16 + shift)).div_ceil(u64::from(area));
+            let magic = u16::try_from(magic).ok()?;
+            let d = DivU16 {
+                bias: bias as u16,
+                magic,
+                shift,
+            };
+            (0..=max_x)
+                .all(|x| d.div_biased(x as u16) == x / area)
+                .then_some(d)
+        })
+    }
+
+    #[inline(always)]
+    fn div_biased(self, x: u16) -> u32 {
+        ((u32::from(x) * u32::from(self.magic)) >> 16) >> self.shift
+    }
+
+    #[inline(always)]
+    fn round(self, s: u16) -> u8 {
+        self.div_biased(s + self.bias) as u8
+    }
 }
 
 /// Largest window whose division table is built (255·63² + 1 entries = 1 MB); larger windows
@@ -122,6 +178,19 @@ fn mean_core<S: RowSource>(
     let n = w * h;
     dst.resize(n, 0);
     let win = win.max(1) | 1;
+    let div = match scratch.div16 {
+        Some((w16, d)) if w16 == win => d,
+        _ if win <= U16_MAX_WIN => {
+            let d = DivU16::new((win * win) as u32);
+            scratch.div16 = Some((win, d));
+            d
+        }
+        _ => None,
+    };
+    if let Some(div) = div {
+        mean_core_u16(src, w, h, win, div, dst, scratch);
+        return;
+    }
     let r = win / 2;
     let area = (win * win) as u64;
     let magic = (1u64 << 48).div_ceil(2 * area);
@@ -195,6 +264,61 @@ fn mean_core<S: RowSource>(
     }
 }
 
+/// The `u16` fast path of [`mean_core`] (`win <= U16_MAX_WIN`): running column sums over
+/// `win` rows (border rows replicated), the row padded by replication, `win` shifted adds, one
+/// multiply-high division. Every loop runs on whole `u16` slices so the compiler vectorises it.
+fn mean_core_u16<S: RowSource>(
+    src: &mut S,
+    w: usize,
+    h: usize,
+    win: usize,
+    div: DivU16,
+    dst: &mut [u8],
+    scratch: &mut MeanScratch,
+) {
+    let r = win / 2;
+    let col = &mut scratch.col16;
+    col.clear();
+    col.resize(w, 0);
+    let clamp = |y: isize| y.clamp(0, h as isize - 1) as usize;
+    for dy in -(r as isize)..=(r as isize) {
+        for (c, &p) in col.iter_mut().zip(src.row(clamp(dy))) {
+            *c += u16::from(p);
+        }
+    }
+    let padded = &mut scratch.padded16;
+    padded.clear();
+    padded.resize(w + 2 * r, 0);
+    let sums = &mut scratch.sums16;
+    sums.clear();
+    sums.resize(w, 0);
+    for y in 0..h {
+        if y > 0 {
+            for (c, &a) in col.iter_mut().zip(src.row(clamp(y as isize + r as isize))) {
+                *c += u16::from(a);
+            }
+            for (c, &s) in col
+                .iter_mut()
+                .zip(src.row(clamp(y as isize - r as isize - 1)))
+            {
+                *c -= u16::from(s);
+            }
+        }
+        padded[..r].fill(col[0]);
+        padded[r..r + w].copy_from_slice(col);
+        padded[r + w..].fill(col[w - 1]);
+        sums.copy_from_slice(&padded[..w]);
+        for k in 1..win {
+            for (s, &p) in sums.iter_mut().zip(&padded[k..k + w]) {
+                *s += p;
+            }
+        }
+        for (o, &s) in dst[y * w..(y + 1) * w].iter_mut().zip(sums.iter()) {
+            *o = div.round(s);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -238,6 +362,22 @@ mod tests {
     }
 
     #[test]
+    fn u16_division_is_exact_for_every_fast_window() {
+        assert!(DivU16::new(1).is_none());
+        for win in (3..=U16_MAX_WIN as u32).step_by(2) {
+            let area = win * win;
+            let d = DivU16::new(area).expect("a 16-bit multiplier exists");
+            for s in 0..=255 * area {
+                assert_eq!(
+                    u32::from(d.round(s as u16)),
+                    (2 * s + area) / (2 * area),
+                    "win {win} s {s}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn hand_value_3x3() {
         // 3x3 with a single 9 in the middle: every output of the 3x3 mean sees it once
         // (replicate keeps the corners' windows inside), 9/9 = 1.
@@ -264,6 +404,10 @@ mod tests {
             (17, 11, 9),
             (5, 4, 11),
             (9, 70, 65),
+            (70, 9, 15),
+            (33, 20, 13),
+            (40, 30, 17),
+            (64, 3, 1),
         ] {
             let src: Vec<u8> = (0..w * h).map(|i| ((i * 37 + i / 3) % 256) as u8).collect();
             mean_filter(&src, w, h, win, &mut dst, &mut scratch);
