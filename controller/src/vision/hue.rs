@@ -1,9 +1,15 @@
 //! RGB -> H of HSV (paper §4.2), MATLAB `rgb2hsv` convention: H in [0, 1), red at 0, through
 //! yellow (1/6), green (1/3), cyan, blue (2/3), magenta, back to red; gray pixels (max = min) get 0.
 //!
-//! The pipeline works on the 8-bit code `round(255·H)` (what `hue.png` holds), computed exactly in
-//! integer arithmetic: no per-pixel division, bit-identical everywhere. [`hue_of_rgb`] is the
-//! real-valued reference the code is tested against.
+//! The pipeline works on the 8-bit code `round(255·H)` (what `hue.png` holds), computed exactly:
+//! bit-identical everywhere. [`hue_of_rgb`] is the real-valued reference the code is tested
+//! against.
+//!
+//! Change (speed, same codes), 2026-12-13: the code was an integer formula with a per-pixel table
+//! lookup (`ceil(2^32 / 12d)`), which kept the row loop scalar (≈37 instructions per pixel). It
+//! is now one `f32` division with branch-free selects ([`hue_code_of_rgb`]), which the compiler
+//! vectorises on plain SSE2 (4 divisions per instruction); an exhaustive test over all 2^24
+//! colours pins it to exact integer division and to the `f64` reference.
 
 use super::frame::{FrameError, FrameView, PixelFormat};
 
@@ -28,37 +34,32 @@ pub fn hue_of_rgb(r: u8, g: u8, b: u8) -> f64 {
     if h < 0.0 { h + 1.0 } else { h }
 }
 
-/// `MAGIC[d] = ceil(2^32 / (12 d))`: `(x · MAGIC[d]) >> 32 == x / (12 d)` exactly for every
-/// numerator [`hue_code_of_rgb`] forms (x < 3067·d; see the exhaustive test).
-const MAGIC: [u64; 256] = {
-    let mut t = [0u64; 256];
-    let mut d = 1;
-    while d < 256 {
-        let div = 12 * d as u64;
-        t[d] = (1u64 << 32).div_ceil(div);
-        d += 1;
-    }
-    t
-};
+/// `1.5 · 2^23`: adding it to an `f32` in (−0.5, 256) rounds to the nearest integer and leaves
+/// that integer in the low mantissa bits (the exponent stays 2^23 over the whole range).
+const ROUND_MAGIC: f32 = 12_582_912.0;
 
-/// `round(255·H)` (halves up) for one pixel, exact: with N = 6·d·H (an integer in [0, 6d)),
-/// the code is `floor((510·N + 6d) / (12d))`.
+/// `round(255·H)` (halves up) for one pixel, exact. With d = max − min and N = 6·d·H (an integer
+/// in [0, 6d)), the code is `floor((85 N + d) / (2d))`, and that equals
+/// `round((170 N + 1) / (4d))`: moving the numerator down by half a step (d − 1/2 of 2d) turns
+/// the floor into a rounding that is never a tie and never within 1/(4d) ≥ 1/1020 of one, far
+/// more than the `f32` division's error (< 2^-16 here; numerator < 2^18 and denominator ≤ 1020
+/// are exact in `f32`). Gray pixels (d = 0) have N = 0 and divide 1 by 4: code 0.
 #[inline(always)]
 pub fn hue_code_of_rgb(r: u8, g: u8, b: u8) -> u8 {
-    let (ri, gi, bi) = (i32::from(r), i32::from(g), i32::from(b));
-    let mx = ri.max(gi).max(bi);
-    let d = mx - ri.min(gi).min(bi);
-    let n = if mx == ri {
-        gi - bi
-    } else if mx == gi {
-        2 * d + bi - ri
+    let (r, g, b) = (i16::from(r), i16::from(g), i16::from(b));
+    let mx = r.max(g).max(b);
+    let d = mx - r.min(g).min(b);
+    // MATLAB's branch order (r, then g, then b) at ties; branch-free once vectorised.
+    let n = if mx == r {
+        g - b
+    } else if mx == g {
+        2 * d + b - r
     } else {
-        4 * d + ri - gi
+        4 * d + r - g
     };
     let n = if n < 0 { n + 6 * d } else { n };
-    let x = (510 * n + 6 * d) as u64;
-    // `d` is in 0..=255; the mask only tells the compiler so (no bounds check).
-    ((x * MAGIC[(d & 0xff) as usize]) >> 32) as u8
+    let q = (170.0 * f32::from(n) + 1.0) / f32::from(4 * d.max(1)) + ROUND_MAGIC;
+    q.to_bits() as u8
 }
 
 /// Offsets of R, G, B within a pixel of `format` (`None` for gray).
@@ -93,18 +94,22 @@ pub fn hue_row(frame: &FrameView, y: usize, dst: &mut [u8]) {
     let Some(row) = frame.data.get(start..start.saturating_add(w * bpp)) else {
         return;
     };
-    let Some((ro, go, bo)) = rgb_offsets(frame.format) else {
-        dst.iter_mut().take(w).for_each(|o| *o = 0);
-        return;
-    };
-    if bpp == 3 {
-        for (px, o) in row.chunks_exact(3).zip(dst.iter_mut()) {
-            *o = hue_code_of_rgb(px[ro], px[go], px[bo]);
-        }
-    } else {
-        for (px, o) in row.chunks_exact(4).zip(dst.iter_mut()) {
-            *o = hue_code_of_rgb(px[ro], px[go], px[bo]);
-        }
+    // One loop per layout with the channel offsets as constants: the compiler vectorises a
+    // fixed-stride, fixed-offset loop, not one with run-time offsets.
+    match frame.format {
+        PixelFormat::Gray8 => dst.iter_mut().take(w).for_each(|o| *o = 0),
+        PixelFormat::Rgb8 => codes_of_row::<3, 0, 2>(row, dst),
+        PixelFormat::Bgr8 => codes_of_row::<3, 2, 0>(row, dst),
+        PixelFormat::Rgba8 => codes_of_row::<4, 0, 2>(row, dst),
+        PixelFormat::Bgra8 => codes_of_row::<4, 2, 0>(row, dst),
+    }
+}
+
+/// [`hue_code_of_rgb`] of every `BPP`-byte pixel of `row` (R at byte `RO`, G at 1, B at `BO`).
+#[inline(always)]
+fn codes_of_row<const BPP: usize, const RO: usize, const BO: usize>(row: &[u8], dst: &mut [u8]) {
+    for (px, o) in row.chunks_exact(BPP).zip(dst.iter_mut()) {
+        *o = hue_code_of_rgb(px[RO], px[1], px[BO]);
     }
 }
 
@@ -161,25 +166,59 @@ mod tests {
         assert_eq!(hue_code_of_rgb(255, 0, 1), 255);
     }
 
-    #[test]
-    fn code_is_exact_rounding_of_the_reference_for_every_colour_class() {
-        // Every (N, d) numerator the code can see, against exact integer arithmetic.
-        for d in 1u64..256 {
-            for n in 0..6 * d {
-                let x = 510 * n + 6 * d;
-                assert_eq!((x * MAGIC[d as usize]) >> 32, x / (12 * d), "n={n} d={d}");
-            }
+    /// Independent exact reference: the same N and d in 64-bit integers, `round(255 N / 6d)`
+    /// halves up as `floor((510 N + 6d) / 12d)` by integer division.
+    fn code_by_integer_division(r: u8, g: u8, b: u8) -> u8 {
+        let (r, g, b) = (i64::from(r), i64::from(g), i64::from(b));
+        let mx = r.max(g).max(b);
+        let d = mx - r.min(g).min(b);
+        if d == 0 {
+            return 0;
         }
-        // And against the f64 reference on a lattice of colours.
-        for r in (0..=255u16).step_by(5) {
-            for g in (0..=255u16).step_by(7) {
-                for b in (0..=255u16).step_by(3) {
-                    let (r, g, b) = (r as u8, g as u8, b as u8);
-                    let reference = 255.0 * hue_of_rgb(r, g, b);
-                    let code = f64::from(hue_code_of_rgb(r, g, b));
-                    assert!((code - reference).abs() <= 0.5 + 1e-9, "{r},{g},{b}");
+        let n = if mx == r {
+            g - b
+        } else if mx == g {
+            2 * d + b - r
+        } else {
+            4 * d + r - g
+        };
+        let n = n.rem_euclid(6 * d);
+        ((510 * n + 6 * d) / (12 * d)) as u8
+    }
+
+    #[test]
+    fn row_code_is_exact_for_all_2_pow_24_colours() {
+        // The shipped path (`hue_row`, vectorised) over every colour, 65536 per row: equal to
+        // exact integer division everywhere, and within half a code of the f64 reference
+        // (equal to its rounding where 255·H is not within 1e-9 of a half).
+        let mut rgb = vec![0u8; 65536 * 3];
+        let mut out = vec![0u8; 65536];
+        for r in 0..=255u8 {
+            for (i, px) in rgb.chunks_exact_mut(3).enumerate() {
+                px.copy_from_slice(&[r, (i >> 8) as u8, i as u8]);
+            }
+            let frame = FrameView {
+                stamp_us: 0,
+                width: 65536,
+                height: 1,
+                stride_bytes: 65536 * 3,
+                format: PixelFormat::Rgb8,
+                data: &rgb,
+            };
+            hue_row(&frame, 0, &mut out);
+            for (i, &code) in out.iter().enumerate() {
+                let (g, b) = ((i >> 8) as u8, i as u8);
+                assert_eq!(code, code_by_integer_division(r, g, b), "{r},{g},{b}");
+                let reference = 255.0 * hue_of_rgb(r, g, b);
+                assert!((f64::from(code) - reference).abs() <= 0.5 + 1e-9, "{r},{g},{b}");
+                if (reference - reference.floor() - 0.5).abs() > 1e-9 {
+                    assert_eq!(f64::from(code), reference.round(), "{r},{g},{b}");
                 }
             }
+        }
+        // The scalar entry point agrees with the row.
+        for (r, g, b) in [(200, 100, 50), (0, 0, 255), (255, 0, 1), (9, 9, 9), (3, 250, 251)] {
+            assert_eq!(hue_code_of_rgb(r, g, b), code_by_integer_division(r, g, b));
         }
     }
 
