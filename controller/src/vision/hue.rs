@@ -62,15 +62,6 @@ pub fn hue_code_of_rgb(r: u8, g: u8, b: u8) -> u8 {
     q.to_bits() as u8
 }
 
-/// Offsets of R, G, B within a pixel of `format` (`None` for gray).
-fn rgb_offsets(format: PixelFormat) -> Option<(usize, usize, usize)> {
-    match format {
-        PixelFormat::Gray8 => None,
-        PixelFormat::Rgb8 | PixelFormat::Rgba8 => Some((0, 1, 2)),
-        PixelFormat::Bgr8 | PixelFormat::Bgra8 => Some((2, 1, 0)),
-    }
-}
-
 /// Fills `out` (packed, `width·height` bytes, resized if needed) with the 8-bit hue code of every
 /// pixel of `frame`. Gray frames give all zeros (MATLAB: H = 0 where S = 0). The frame layout is
 /// checked first, so no read goes outside `frame.data`.
@@ -119,30 +110,55 @@ fn codes_of_row<const BPP: usize, const RO: usize, const BO: usize>(row: &[u8], 
 /// splits. 1.0 for frames without colour (gray formats: their hue is constant anyway, which
 /// the pipeline reports as a uniform image) and for an empty sample.
 pub fn chromatic_fraction(frame: &FrameView, min_chroma: u8, step: usize) -> f64 {
-    let (w, h) = (frame.width as usize, frame.height as usize);
-    let bpp = frame.format.bytes_per_pixel();
-    let Some((ro, go, bo)) = rgb_offsets(frame.format) else {
-        return 1.0;
-    };
     let step = step.max(1);
-    let (mut n, mut chromatic) = (0u64, 0u64);
-    for y in (0..h).step_by(step) {
-        let start = y.saturating_mul(frame.stride_bytes);
-        let Some(row) = frame.data.get(start..start.saturating_add(w * bpp)) else {
-            continue;
-        };
-        for px in row.chunks_exact(bpp).step_by(step) {
-            let (r, g, b) = (px[ro], px[go], px[bo]);
-            let chroma = r.max(g).max(b) - r.min(g).min(b);
-            n += 1;
-            chromatic += u64::from(chroma >= min_chroma);
-        }
-    }
+    let (n, chromatic) = match frame.format {
+        PixelFormat::Gray8 => return 1.0,
+        // max − min does not depend on the channel order.
+        PixelFormat::Rgb8 | PixelFormat::Bgr8 => chromatic_count::<3>(frame, min_chroma, step),
+        PixelFormat::Rgba8 | PixelFormat::Bgra8 => chromatic_count::<4>(frame, min_chroma, step),
+    };
     if n == 0 {
         1.0
     } else {
         chromatic as f64 / n as f64
     }
+}
+
+/// `(sampled, chromatic)` pixel counts of [`chromatic_fraction`] for `BPP`-byte pixels with the
+/// colour in the first three bytes. The chroma test runs at every byte position of a sampled row
+/// (max − min of bytes p, p + 1, p + 2: a plain vectorised loop over three shifted slices), and the
+/// samples, at p = x·BPP, read their flag from that: cheaper than picking out every `step`-th pixel
+/// (a scalar gather, ≈25 instructions per sample).
+fn chromatic_count<const BPP: usize>(frame: &FrameView, min_chroma: u8, step: usize) -> (u64, u64) {
+    const BLOCK: usize = 512;
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let (mut n, mut chromatic) = (0u64, 0u64);
+    let mut flags = [0u8; BLOCK];
+    for y in (0..h).step_by(step) {
+        let start = y.saturating_mul(frame.stride_bytes);
+        let Some(row) = frame.data.get(start..start.saturating_add(w * BPP)) else {
+            continue;
+        };
+        // Positions 0..len − 2 have all three bytes; the last sample is at (w − 1)·BPP < that.
+        let len = row.len().saturating_sub(2);
+        let mut next = 0;
+        let mut p0 = 0;
+        while p0 < len {
+            let m = (len - p0).min(BLOCK);
+            let (a, b, c) = (&row[p0..p0 + m], &row[p0 + 1..p0 + m + 1], &row[p0 + 2..]);
+            for (((f, &a), &b), &c) in flags[..m].iter_mut().zip(a).zip(b).zip(c) {
+                let chroma = a.max(b).max(c) - a.min(b).min(c);
+                *f = u8::from(chroma >= min_chroma);
+            }
+            while next < p0 + m {
+                chromatic += u64::from(flags[next - p0]);
+                n += 1;
+                next += step * BPP;
+            }
+            p0 += m;
+        }
+    }
+    (n, chromatic)
 }
 
 #[cfg(test)]
@@ -273,5 +289,53 @@ mod tests {
         assert_eq!(chromatic_fraction(&f, 24, 1), 0.5);
         assert_eq!(chromatic_fraction(&f, 200, 1), 0.0);
         assert_eq!(chromatic_fraction(&f, 0, 2), 1.0);
+    }
+
+    #[test]
+    fn chromatic_fraction_matches_a_direct_count_on_every_layout() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let data: Vec<u8> = (0..4000)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                x as u8
+            })
+            .collect();
+        for format in [
+            PixelFormat::Rgb8,
+            PixelFormat::Bgr8,
+            PixelFormat::Rgba8,
+            PixelFormat::Bgra8,
+        ] {
+            let bpp = format.bytes_per_pixel();
+            for (w, h, pad) in [(23usize, 17usize, 0usize), (5, 9, 3), (1, 1, 0), (300, 3, 1)] {
+                let stride = w * bpp + pad;
+                let f = FrameView {
+                    stamp_us: 0,
+                    width: w as u32,
+                    height: h as u32,
+                    stride_bytes: stride,
+                    format,
+                    data: &data[..stride * h],
+                };
+                for step in 1..=5 {
+                    for min_chroma in [0u8, 40, 128, 255] {
+                        let (mut n, mut c) = (0u32, 0u32);
+                        for y in (0..h).step_by(step) {
+                            for xx in (0..w).step_by(step) {
+                                let p = &data[y * stride + xx * bpp..][..3];
+                                let hi = p.iter().max().unwrap();
+                                let lo = p.iter().min().unwrap();
+                                n += 1;
+                                c += u32::from(hi - lo >= min_chroma);
+                            }
+                        }
+                        let want = f64::from(c) / f64::from(n);
+                        assert_eq!(chromatic_fraction(&f, min_chroma, step), want);
+                    }
+                }
+            }
+        }
     }
 }

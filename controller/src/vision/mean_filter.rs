@@ -33,7 +33,7 @@ pub const U16_MAX_WIN: usize = 15;
 
 /// `round(s / area)` (halves up) for window sums `s <= 255·area` in `u16` lanes:
 /// `floor((s + (area − 1)/2) / area)` as `((x · magic) >> 16) >> shift`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct DivU16 {
     bias: u16,
     magic: u16,
@@ -61,9 +61,18 @@ impl DivU16 {
         })
     }
 
+    /// The window-3 constants (area 9), as [`DivU16::new`] finds them (see tests); a constant
+    /// lets the compiler drop the shift.
+    const AREA_9: DivU16 = DivU16 {
+        bias: 4,
+        magic: 7282,
+        shift: 0,
+    };
+
     #[inline(always)]
     fn div_biased(self, x: u16) -> u32 {
-        ((u32::from(x) * u32::from(self.magic)) >> 16) >> self.shift
+        // The shift on the 16-bit high half keeps the whole loop in 16-bit lanes.
+        u32::from((((u32::from(x) * u32::from(self.magic)) >> 16) as u16) >> self.shift)
     }
 
     #[inline(always)]
@@ -86,6 +95,8 @@ fn div_magic(x: u32, magic: u64) -> u32 {
 /// Rows of the image being filtered, handed out on demand.
 trait RowSource {
     fn row(&mut self, y: usize) -> &[u8];
+    /// Rows `a` and `b` at once (both produced first).
+    fn rows2(&mut self, a: usize, b: usize) -> (&[u8], &[u8]);
 }
 
 struct Full<'a> {
@@ -96,6 +107,10 @@ struct Full<'a> {
 impl RowSource for Full<'_> {
     fn row(&mut self, y: usize) -> &[u8] {
         &self.src[y * self.w..(y + 1) * self.w]
+    }
+    fn rows2(&mut self, a: usize, b: usize) -> (&[u8], &[u8]) {
+        let w = self.w;
+        (&self.src[a * w..(a + 1) * w], &self.src[b * w..(b + 1) * w])
     }
 }
 
@@ -117,6 +132,11 @@ impl<F: FnMut(usize, &mut [u8])> RowSource for Streaming<'_, F> {
             self.produced += 1;
         }
         &self.buf[y * self.w..(y + 1) * self.w]
+    }
+    fn rows2(&mut self, a: usize, b: usize) -> (&[u8], &[u8]) {
+        self.row(a.max(b));
+        let w = self.w;
+        (&self.buf[a * w..(a + 1) * w], &self.buf[b * w..(b + 1) * w])
     }
 }
 
@@ -294,15 +314,19 @@ fn mean_core_u16<S: RowSource>(
     sums.resize(w, 0);
     for y in 0..h {
         if y > 0 {
-            for (c, &a) in col.iter_mut().zip(src.row(clamp(y as isize + r as isize))) {
-                *c += u16::from(a);
+            // Slide the window down one row: add the row entering, remove the one leaving.
+            let (add, sub) = src.rows2(
+                clamp(y as isize + r as isize),
+                clamp(y as isize - r as isize - 1),
+            );
+            for ((c, &a), &s) in col.iter_mut().zip(add).zip(sub) {
+                *c = *c + u16::from(a) - u16::from(s);
             }
-            for (c, &s) in col
-                .iter_mut()
-                .zip(src.row(clamp(y as isize - r as isize - 1)))
-            {
-                *c -= u16::from(s);
-            }
+        }
+        let out = &mut dst[y * w..(y + 1) * w];
+        if win == 3 {
+            mean_row_3(col, out);
+            continue;
         }
         padded[..r].fill(col[0]);
         padded[r..r + w].copy_from_slice(col);
@@ -313,9 +337,29 @@ fn mean_core_u16<S: RowSource>(
                 *s += p;
             }
         }
-        for (o, &s) in dst[y * w..(y + 1) * w].iter_mut().zip(sums.iter()) {
+        for (o, &s) in out.iter_mut().zip(sums.iter()) {
             *o = div.round(s);
         }
+    }
+}
+
+/// One output row of the 3×3 mean from its column sums: `c[x − 1] + c[x] + c[x + 1]`
+/// (replicated at the ends) divided in the same loop, no padded copy.
+fn mean_row_3(col: &[u16], out: &mut [u8]) {
+    let div = DivU16::AREA_9;
+    let w = col.len();
+    if w < 2 {
+        if let (Some(o), Some(&c)) = (out.first_mut(), col.first()) {
+            *o = div.round(3 * c);
+        }
+        return;
+    }
+    out[0] = div.round(2 * col[0] + col[1]);
+    out[w - 1] = div.round(col[w - 2] + 2 * col[w - 1]);
+    let n = w - 2;
+    let (left, mid, right) = (&col[..n], &col[1..n + 1], &col[2..n + 2]);
+    for (((o, &a), &b), &c) in out[1..n + 1].iter_mut().zip(left).zip(mid).zip(right) {
+        *o = div.round(a + b + c);
     }
 }
 
@@ -364,6 +408,7 @@ mod tests {
     #[test]
     fn u16_division_is_exact_for_every_fast_window() {
         assert!(DivU16::new(1).is_none());
+        assert_eq!(DivU16::new(9), Some(DivU16::AREA_9));
         for win in (3..=U16_MAX_WIN as u32).step_by(2) {
             let area = win * win;
             let d = DivU16::new(area).expect("a 16-bit multiplier exists");
@@ -408,6 +453,10 @@ mod tests {
             (33, 20, 13),
             (40, 30, 17),
             (64, 3, 1),
+            (1, 4, 3),
+            (2, 5, 3),
+            (3, 1, 3),
+            (67, 13, 3),
         ] {
             let src: Vec<u8> = (0..w * h).map(|i| ((i * 37 + i / 3) % 256) as u8).collect();
             mean_filter(&src, w, h, win, &mut dst, &mut scratch);
