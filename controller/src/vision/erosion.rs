@@ -50,14 +50,6 @@ fn gather_byte_bits(v: u64) -> u64 {
     (v & 0x0101_0101_0101_0101).wrapping_mul(0x0102_0408_1020_4080) >> 56
 }
 
-/// Each byte of `v` becomes 1 if nonzero, else 0 (OR of its bits folded into bit 0).
-#[inline(always)]
-fn bytes_nonzero(v: u64) -> u64 {
-    let t = v | (v >> 4);
-    let t = t | (t >> 2);
-    (t | (t >> 1)) & 0x0101_0101_0101_0101
-}
-
 /// Eq. (25): `dst = mask ⊖ diamond(r)`. `mask` is packed `w`×`h`, nonzero = set; `dst` gets 1/0.
 /// Returns the number of set pixels of `dst`. A `mask` shorter than `w·h` leaves `dst` empty
 /// (and returns 0).
@@ -102,10 +94,15 @@ fn pack(mask: &[u8], w: usize, h: usize, stride: usize, pad: u64, plane: &mut [u
         let out = &mut plane[(y + 1) * stride + 1..(y + 1) * stride + 1 + words];
         let mut chunks = src.chunks_exact(64);
         for (o, c) in out.iter_mut().zip(&mut chunks) {
+            // Nonzero -> 1 first, 16 bytes per instruction.
+            let mut ones = [0u8; 64];
+            for (t, &m) in ones.iter_mut().zip(c) {
+                *t = m.min(1);
+            }
             let mut word = 0u64;
-            for (k, b) in c.chunks_exact(8).enumerate() {
+            for (k, b) in ones.chunks_exact(8).enumerate() {
                 let v = u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
-                word |= gather_byte_bits(bytes_nonzero(v)) << (8 * k);
+                word |= gather_byte_bits(v) << (8 * k);
             }
             *o = word;
         }
