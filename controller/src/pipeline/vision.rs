@@ -11,10 +11,10 @@ use crate::vision::camera::{CameraModel, UndistortMap};
 use crate::vision::erosion::{ErosionScratch, erode_diamond};
 use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
-use crate::vision::hue::{chromatic_fraction, hue_row};
+use crate::vision::hue::{ChromaCount, hue_row};
 use crate::vision::mean_filter::{MeanScratch, mean_filter_streaming};
 use crate::vision::otsu::{
-    binarize, bottom_centre_is_above, class_means, histogram, otsu_threshold,
+    HistogramParts, binarize, bottom_centre_is_above, class_means, otsu_threshold,
 };
 use crate::vision::scan_lines::{ScanLine, scan_lines};
 use crate::vision::track_geometry::{
@@ -22,6 +22,10 @@ use crate::vision::track_geometry::{
 };
 use crate::vision::{Breakpoints, TrackPolarity, VisionConfig};
 use serde::Serialize;
+
+/// Every how many rows and columns the washed-out test samples a pixel
+/// ([`crate::vision::hue::chromatic_fraction`]).
+const CHROMA_SAMPLE_STEP: usize = 4;
 
 /// Largest frame side accepted (px): keeps every index and distance in range.
 pub const MAX_SIDE_PX: u32 = 16_384;
@@ -335,7 +339,11 @@ impl VisionPipeline {
         };
         src.validate()?;
         // Stages 1–2: H (hue_row) streamed row by row into the mean filter (Eq. 23), so each hue
-        // row is filtered while still in cache; the hue plane is kept whole for dumps.
+        // row is filtered while still in cache; the hue plane is kept whole for dumps. The
+        // washed-out test samples the same frame rows as they go by.
+        let mut chroma = ChromaCount::default();
+        let mut hist_parts = HistogramParts::default();
+        let min_chroma = self.cfg.min_chroma;
         mean_filter_streaming(
             &mut self.hue,
             w,
@@ -343,11 +351,15 @@ impl VisionPipeline {
             sp.window as usize,
             &mut self.mean,
             &mut self.mean_scratch,
-            |y, row| hue_row(&src, y, row),
+            |y, row| {
+                hue_row(&src, y, row);
+                chroma.add_row(&src, y, min_chroma, CHROMA_SAMPLE_STEP);
+            },
+            |row| hist_parts.add(row),
         );
         // Stages 3–5: Otsu (Eq. 24), binarisation, erosion (Eq. 25).
         let mut hist = [0u32; 256];
-        histogram(&self.mean, &mut hist);
+        hist_parts.finish(&mut hist);
         let otsu = otsu_threshold(&hist, self.cfg.otsu_tie);
         let means = class_means(&hist, otsu.cut);
         let above = match self.cfg.track_polarity {
@@ -413,8 +425,7 @@ impl VisionPipeline {
 
         let enough =
             track_pixels as f64 >= self.cfg.min_track_fraction * (w * h) as f64 && track_pixels > 0;
-        let washed_out =
-            chromatic_fraction(&src, self.cfg.min_chroma, 4) < self.cfg.min_chromatic_fraction;
+        let washed_out = chroma.fraction() < self.cfg.min_chromatic_fraction;
         let status = if !otsu.valid {
             TrackStatus::UniformImage
         } else if washed_out {

@@ -110,35 +110,71 @@ fn codes_of_row<const BPP: usize, const RO: usize, const BO: usize>(row: &[u8], 
 /// splits. 1.0 for frames without colour (gray formats: their hue is constant anyway, which
 /// the pipeline reports as a uniform image) and for an empty sample.
 pub fn chromatic_fraction(frame: &FrameView, min_chroma: u8, step: usize) -> f64 {
-    let step = step.max(1);
-    let (n, chromatic) = match frame.format {
-        PixelFormat::Gray8 => return 1.0,
-        // max − min does not depend on the channel order.
-        PixelFormat::Rgb8 | PixelFormat::Bgr8 => chromatic_count::<3>(frame, min_chroma, step),
-        PixelFormat::Rgba8 | PixelFormat::Bgra8 => chromatic_count::<4>(frame, min_chroma, step),
-    };
-    if n == 0 {
-        1.0
-    } else {
-        chromatic as f64 / n as f64
+    let mut count = ChromaCount::default();
+    for y in 0..frame.height as usize {
+        count.add_row(frame, y, min_chroma, step);
     }
+    count.fraction()
 }
 
-/// `(sampled, chromatic)` pixel counts of [`chromatic_fraction`] for `BPP`-byte pixels with the
-/// colour in the first three bytes. The chroma test runs at every byte position of a sampled row
-/// (max − min of bytes p, p + 1, p + 2: a plain vectorised loop over three shifted slices), and the
-/// samples, at p = x·BPP, read their flag from that: cheaper than picking out every `step`-th pixel
-/// (a scalar gather, ≈25 instructions per sample).
-fn chromatic_count<const BPP: usize>(frame: &FrameView, min_chroma: u8, step: usize) -> (u64, u64) {
-    const BLOCK: usize = 512;
-    let (w, h) = (frame.width as usize, frame.height as usize);
-    let (mut n, mut chromatic) = (0u64, 0u64);
-    let mut flags = [0u8; BLOCK];
-    for y in (0..h).step_by(step) {
+/// The counts behind [`chromatic_fraction`], fed one row at a time so that a caller that visits
+/// every row anyway (the pipeline's hue pass) can add each while it is in cache.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ChromaCount {
+    /// Pixels sampled so far.
+    pub sampled: u64,
+    /// Of those, pixels with chroma ≥ `min_chroma`.
+    pub chromatic: u64,
+}
+
+impl ChromaCount {
+    /// Adds the samples of row `y` of `frame` (if `y` is a multiple of `step`; gray frames and
+    /// rows outside the data add nothing).
+    pub fn add_row(&mut self, frame: &FrameView, y: usize, min_chroma: u8, step: usize) {
+        let step = step.max(1);
+        if y % step != 0 {
+            return;
+        }
+        match frame.format {
+            PixelFormat::Gray8 => {}
+            // max − min does not depend on the channel order.
+            PixelFormat::Rgb8 | PixelFormat::Bgr8 => {
+                self.add_samples::<3>(frame, y, min_chroma, step)
+            }
+            PixelFormat::Rgba8 | PixelFormat::Bgra8 => {
+                self.add_samples::<4>(frame, y, min_chroma, step)
+            }
+        }
+    }
+
+    /// `chromatic / sampled`, 1.0 for an empty sample.
+    pub fn fraction(&self) -> f64 {
+        if self.sampled == 0 {
+            1.0
+        } else {
+            self.chromatic as f64 / self.sampled as f64
+        }
+    }
+
+    /// Samples of row `y` for `BPP`-byte pixels with the colour in the first three bytes. The
+    /// chroma test runs at every byte position of the row (max − min of bytes p, p + 1, p + 2: a
+    /// plain vectorised loop over three shifted slices), and the samples, at p = x·BPP, read their
+    /// flag from that: cheaper than picking out every `step`-th pixel (a scalar gather, ≈25
+    /// instructions per sample).
+    fn add_samples<const BPP: usize>(
+        &mut self,
+        frame: &FrameView,
+        y: usize,
+        min_chroma: u8,
+        step: usize,
+    ) {
+        const BLOCK: usize = 512;
+        let w = frame.width as usize;
         let start = y.saturating_mul(frame.stride_bytes);
         let Some(row) = frame.data.get(start..start.saturating_add(w * BPP)) else {
-            continue;
+            return;
         };
+        let mut flags = [0u8; BLOCK];
         // Positions 0..len − 2 have all three bytes; the last sample is at (w − 1)·BPP < that.
         let len = row.len().saturating_sub(2);
         let mut next = 0;
@@ -151,14 +187,13 @@ fn chromatic_count<const BPP: usize>(frame: &FrameView, min_chroma: u8, step: us
                 *f = u8::from(chroma >= min_chroma);
             }
             while next < p0 + m {
-                chromatic += u64::from(flags[next - p0]);
-                n += 1;
+                self.chromatic += u64::from(flags[next - p0]);
+                self.sampled += 1;
                 next += step * BPP;
             }
             p0 += m;
         }
     }
-    (n, chromatic)
 }
 
 #[cfg(test)]

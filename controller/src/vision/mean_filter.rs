@@ -155,13 +155,15 @@ pub fn mean_filter(
         dst.clear();
         return;
     }
-    mean_core(&mut Full { src, w }, w, h, win, dst, scratch);
+    mean_core(&mut Full { src, w }, w, h, win, dst, scratch, &mut |_| {});
 }
 
 /// [`mean_filter`] of the image that `fill(y, row)` writes row by row into `src` (resized to
 /// `w·h`): each row is produced just before the filter first needs it. The result equals filling
 /// all of `src` first and then calling [`mean_filter`]; the gain is that the rows are still in
-/// cache when the filter reads them.
+/// cache when the filter reads them. Likewise `filtered(row)` is called with each output row, in
+/// order, as soon as it is complete (the pipeline builds Otsu's histogram there).
+#[allow(clippy::too_many_arguments)]
 pub fn mean_filter_streaming(
     src: &mut Vec<u8>,
     w: usize,
@@ -170,6 +172,7 @@ pub fn mean_filter_streaming(
     dst: &mut Vec<u8>,
     scratch: &mut MeanScratch,
     fill: impl FnMut(usize, &mut [u8]),
+    mut filtered: impl FnMut(&[u8]),
 ) {
     src.resize(w * h, 0);
     if w == 0 || h == 0 {
@@ -182,18 +185,19 @@ pub fn mean_filter_streaming(
         produced: 0,
         fill,
     };
-    mean_core(&mut source, w, h, win, dst, scratch);
+    mean_core(&mut source, w, h, win, dst, scratch, &mut filtered);
     // Rows the window never reached (only when h == 1 and so on) are produced too.
     source.row(h - 1);
 }
 
-fn mean_core<S: RowSource>(
+fn mean_core<S: RowSource, K: FnMut(&[u8])>(
     src: &mut S,
     w: usize,
     h: usize,
     win: usize,
     dst: &mut Vec<u8>,
     scratch: &mut MeanScratch,
+    sink: &mut K,
 ) {
     let n = w * h;
     dst.resize(n, 0);
@@ -208,7 +212,7 @@ fn mean_core<S: RowSource>(
         _ => None,
     };
     if let Some(div) = div {
-        mean_core_u16(src, w, h, win, div, dst, scratch);
+        mean_core_u16(src, w, h, win, div, dst, scratch, sink);
         return;
     }
     let r = win / 2;
@@ -281,13 +285,15 @@ fn mean_core<S: RowSource>(
                 *o = div_magic(2 * acc + half, magic) as u8;
             }
         }
+        sink(out);
     }
 }
 
 /// The `u16` fast path of [`mean_core`] (`win <= U16_MAX_WIN`): running column sums over
 /// `win` rows (border rows replicated), the row padded by replication, `win` shifted adds, one
 /// multiply-high division. Every loop runs on whole `u16` slices so the compiler vectorises it.
-fn mean_core_u16<S: RowSource>(
+#[allow(clippy::too_many_arguments)]
+fn mean_core_u16<S: RowSource, K: FnMut(&[u8])>(
     src: &mut S,
     w: usize,
     h: usize,
@@ -295,6 +301,7 @@ fn mean_core_u16<S: RowSource>(
     div: DivU16,
     dst: &mut [u8],
     scratch: &mut MeanScratch,
+    sink: &mut K,
 ) {
     let r = win / 2;
     let col = &mut scratch.col16;
@@ -326,20 +333,21 @@ fn mean_core_u16<S: RowSource>(
         let out = &mut dst[y * w..(y + 1) * w];
         if win == 3 {
             mean_row_3(col, out);
-            continue;
-        }
-        padded[..r].fill(col[0]);
-        padded[r..r + w].copy_from_slice(col);
-        padded[r + w..].fill(col[w - 1]);
-        sums.copy_from_slice(&padded[..w]);
-        for k in 1..win {
-            for (s, &p) in sums.iter_mut().zip(&padded[k..k + w]) {
-                *s += p;
+        } else {
+            padded[..r].fill(col[0]);
+            padded[r..r + w].copy_from_slice(col);
+            padded[r + w..].fill(col[w - 1]);
+            sums.copy_from_slice(&padded[..w]);
+            for k in 1..win {
+                for (s, &p) in sums.iter_mut().zip(&padded[k..k + w]) {
+                    *s += p;
+                }
+            }
+            for (o, &s) in out.iter_mut().zip(sums.iter()) {
+                *o = div.round(s);
             }
         }
-        for (o, &s) in out.iter_mut().zip(sums.iter()) {
-            *o = div.round(s);
-        }
+        sink(out);
     }
 }
 
@@ -462,12 +470,20 @@ mod tests {
             mean_filter(&src, w, h, win, &mut dst, &mut scratch);
             assert_eq!(dst, naive(&src, w, h, win), "{w}x{h} win {win}");
             let (mut filled, mut dst2) = (Vec::new(), Vec::new());
-            mean_filter_streaming(&mut filled, w, h, win, &mut dst2, &mut scratch, |y, row| {
-                row.copy_from_slice(&src[y * w..(y + 1) * w])
-            });
+            let mut rows_out = Vec::new();
+            mean_filter_streaming(
+                &mut filled,
+                w,
+                h,
+                win,
+                &mut dst2,
+                &mut scratch,
+                |y, row| row.copy_from_slice(&src[y * w..(y + 1) * w]),
+                |row| rows_out.extend_from_slice(row),
+            );
             assert_eq!(
-                (&filled, &dst2),
-                (&src, &dst),
+                (&filled, &dst2, &rows_out),
+                (&src, &dst, &dst),
                 "streaming {w}x{h} win {win}"
             );
         }

@@ -5,24 +5,52 @@ use super::OtsuTieRule;
 
 /// 256-bin histogram of 8-bit values.
 pub fn histogram(src: &[u8], hist: &mut [u32; 256]) {
-    hist.fill(0);
-    // Four partial histograms break the store-to-load dependency on runs of equal values; 16
-    // values per iteration keep the loop overhead small (≈2.2 instructions per value).
-    let mut parts = [[0u32; 256]; 4];
-    let mut chunks = src.chunks_exact(16);
-    for c in &mut chunks {
-        for q in c.chunks_exact(4) {
-            parts[0][q[0] as usize] += 1;
-            parts[1][q[1] as usize] += 1;
-            parts[2][q[2] as usize] += 1;
-            parts[3][q[3] as usize] += 1;
+    let mut parts = HistogramParts::default();
+    parts.add(src);
+    parts.finish(hist);
+}
+
+/// A 256-bin histogram built slice by slice (the pipeline adds each mean-filtered row as soon as
+/// it is computed, while it is in cache). Four partial histograms break the store-to-load
+/// dependency on runs of equal values; 16 values per iteration keep the loop overhead small
+/// (≈2.2 instructions per value).
+#[derive(Debug, Clone)]
+pub struct HistogramParts {
+    parts: [[u32; 256]; 4],
+}
+
+impl Default for HistogramParts {
+    fn default() -> HistogramParts {
+        HistogramParts {
+            parts: [[0; 256]; 4],
         }
     }
-    for &v in chunks.remainder() {
-        parts[0][v as usize] += 1;
+}
+
+impl HistogramParts {
+    /// Counts the values of `src`.
+    pub fn add(&mut self, src: &[u8]) {
+        let parts = &mut self.parts;
+        let mut chunks = src.chunks_exact(16);
+        for c in &mut chunks {
+            for q in c.chunks_exact(4) {
+                parts[0][q[0] as usize] += 1;
+                parts[1][q[1] as usize] += 1;
+                parts[2][q[2] as usize] += 1;
+                parts[3][q[3] as usize] += 1;
+            }
+        }
+        for &v in chunks.remainder() {
+            parts[0][v as usize] += 1;
+        }
     }
-    for (i, h) in hist.iter_mut().enumerate() {
-        *h = parts[0][i] + parts[1][i] + parts[2][i] + parts[3][i];
+
+    /// The histogram of everything added so far.
+    pub fn finish(&self, hist: &mut [u32; 256]) {
+        let p = &self.parts;
+        for (i, h) in hist.iter_mut().enumerate() {
+            *h = p[0][i] + p[1][i] + p[2][i] + p[3][i];
+        }
     }
 }
 
