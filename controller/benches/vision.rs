@@ -101,7 +101,14 @@ fn main() {
             binarize(&mean, cut, true, &mut bin);
         });
         let t_erode = median_ms(iters, || {
-            black_box(erode_diamond(black_box(&bin), w, h, radius, &mut ero, &mut dist));
+            black_box(erode_diamond(
+                black_box(&bin),
+                w,
+                h,
+                radius,
+                &mut ero,
+                &mut dist,
+            ));
         });
         let mut pipeline = VisionPipeline::new(&cfg);
 

@@ -71,7 +71,11 @@ pub fn erode_diamond(
     let stride = words + 2;
     let len = stride * (h + 2);
     // Bits of the last word beyond the width: always set (outside the frame).
-    let pad = if w % 64 == 0 { 0 } else { !0u64 << (w % 64) };
+    let pad = if w.is_multiple_of(64) {
+        0
+    } else {
+        !0u64 << (w % 64)
+    };
     for plane in [&mut scratch.cur, &mut scratch.next] {
         plane.clear();
         plane.resize(len, !0);
@@ -243,7 +247,14 @@ mod tests {
         // than the image; the count returned is the number of set pixels.
         let (mut d, mut s) = (Vec::new(), ErosionScratch::default());
         let mut seed = 7;
-        for &(w, h) in &[(63usize, 5usize), (64, 4), (65, 6), (127, 3), (128, 2), (130, 7)] {
+        for &(w, h) in &[
+            (63usize, 5usize),
+            (64, 4),
+            (65, 6),
+            (127, 3),
+            (128, 2),
+            (130, 7),
+        ] {
             for density in [250u64, 254, 200] {
                 seed += 1;
                 let m = random_mask(w, h, density, seed);

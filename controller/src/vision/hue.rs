@@ -132,7 +132,7 @@ impl ChromaCount {
     /// rows outside the data add nothing).
     pub fn add_row(&mut self, frame: &FrameView, y: usize, min_chroma: u8, step: usize) {
         let step = step.max(1);
-        if y % step != 0 {
+        if !y.is_multiple_of(step) {
             return;
         }
         match frame.format {
@@ -261,14 +261,23 @@ mod tests {
                 let (g, b) = ((i >> 8) as u8, i as u8);
                 assert_eq!(code, code_by_integer_division(r, g, b), "{r},{g},{b}");
                 let reference = 255.0 * hue_of_rgb(r, g, b);
-                assert!((f64::from(code) - reference).abs() <= 0.5 + 1e-9, "{r},{g},{b}");
+                assert!(
+                    (f64::from(code) - reference).abs() <= 0.5 + 1e-9,
+                    "{r},{g},{b}"
+                );
                 if (reference - reference.floor() - 0.5).abs() > 1e-9 {
                     assert_eq!(f64::from(code), reference.round(), "{r},{g},{b}");
                 }
             }
         }
         // The scalar entry point agrees with the row.
-        for (r, g, b) in [(200, 100, 50), (0, 0, 255), (255, 0, 1), (9, 9, 9), (3, 250, 251)] {
+        for (r, g, b) in [
+            (200, 100, 50),
+            (0, 0, 255),
+            (255, 0, 1),
+            (9, 9, 9),
+            (3, 250, 251),
+        ] {
             assert_eq!(hue_code_of_rgb(r, g, b), code_by_integer_division(r, g, b));
         }
     }
@@ -344,7 +353,12 @@ mod tests {
             PixelFormat::Bgra8,
         ] {
             let bpp = format.bytes_per_pixel();
-            for (w, h, pad) in [(23usize, 17usize, 0usize), (5, 9, 3), (1, 1, 0), (300, 3, 1)] {
+            for (w, h, pad) in [
+                (23usize, 17usize, 0usize),
+                (5, 9, 3),
+                (1, 1, 0),
+                (300, 3, 1),
+            ] {
                 let stride = w * bpp + pad;
                 let f = FrameView {
                     stamp_us: 0,

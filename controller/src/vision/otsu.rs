@@ -228,10 +228,15 @@ mod tests {
         let src: Vec<u8> = (0..1001u32).map(|i| (i % 7) as u8).collect();
         // Against a direct count (the 16-wide loop plus its remainder).
         let mut h = [0u32; 256];
-        let odd: Vec<u8> = (0..1037u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as u8).collect();
+        let odd: Vec<u8> = (0..1037u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as u8)
+            .collect();
         histogram(&odd, &mut h);
         for (v, &c) in h.iter().enumerate() {
-            assert_eq!(c as usize, odd.iter().filter(|&&x| usize::from(x) == v).count());
+            assert_eq!(
+                c as usize,
+                odd.iter().filter(|&&x| usize::from(x) == v).count()
+            );
         }
         let mut h = [0u32; 256];
         histogram(&src, &mut h);
