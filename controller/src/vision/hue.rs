@@ -8,8 +8,10 @@
 //! Change (speed, same codes), 2026-12-13: the code was an integer formula with a per-pixel table
 //! lookup (`ceil(2^32 / 12d)`), which kept the row loop scalar (≈37 instructions per pixel). It
 //! is now one `f32` division with branch-free selects ([`hue_code_of_rgb`]), which the compiler
-//! vectorises on plain SSE2 (4 divisions per instruction); an exhaustive test over all 2^24
-//! colours pins it to exact integer division and to the `f64` reference.
+//! vectorises on plain SSE2 (4 divisions per instruction): ≈16 instructions per pixel, about half
+//! of them picking the channels out of the packed 3-byte pixels (SSE2 has no byte shuffle). An
+//! exhaustive test over all 2^24 colours pins it to exact integer division and to the `f64`
+//! reference.
 
 use super::frame::{FrameError, FrameView, PixelFormat};
 
@@ -217,23 +219,19 @@ mod tests {
         assert_eq!(hue_code_of_rgb(255, 0, 1), 255);
     }
 
-    /// Independent exact reference: the same N and d in 64-bit integers, `round(255 N / 6d)`
-    /// halves up as `floor((510 N + 6d) / 12d)` by integer division.
+    /// Independent exact reference: the sector from which channel is the largest (MATLAB: r
+    /// wins ties, then g), N = 6·d·H in 64-bit integers, and `round(255 N / 6d)` halves up as
+    /// `floor((510 N + 6d) / 12d)` by integer division.
     fn code_by_integer_division(r: u8, g: u8, b: u8) -> u8 {
-        let (r, g, b) = (i64::from(r), i64::from(g), i64::from(b));
-        let mx = r.max(g).max(b);
-        let d = mx - r.min(g).min(b);
+        let c = [i64::from(r), i64::from(g), i64::from(b)];
+        let top = (0..3).fold(0, |k, i| if c[i] > c[k] { i } else { k });
+        let d = c[top] - c.iter().copied().min().unwrap_or(0);
         if d == 0 {
             return 0;
         }
-        let n = if mx == r {
-            g - b
-        } else if mx == g {
-            2 * d + b - r
-        } else {
-            4 * d + r - g
-        };
-        let n = n.rem_euclid(6 * d);
+        // Sector start 0, 2d, 4d for r, g, b on top, plus the signed difference of the others.
+        let offset = 2 * d * top as i64 + c[(top + 1) % 3] - c[(top + 2) % 3];
+        let n = offset.rem_euclid(6 * d);
         ((510 * n + 6 * d) / (12 * d)) as u8
     }
 

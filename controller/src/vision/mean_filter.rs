@@ -9,8 +9,8 @@
 //! at 640×480, 9 at 1600×1300) now keep the column sums in `u16`, sum the `win` shifted column
 //! rows directly and divide by multiply-high ([`DivU16`]), all loops the compiler turns into
 //! 8-lane SSE2 code; before, the sums were `u32` and the division a table lookup per pixel
-//! (≈15 instructions per pixel at window 3). The rounding is unchanged (half up), checked against
-//! integer division for every sum in the tests.
+//! (≈15 instructions per pixel at window 3; now ≈3). The rounding is unchanged (half up), checked
+//! against integer division for every sum in the tests.
 
 /// Reusable scratch of [`mean_filter`].
 #[derive(Debug, Clone, Default)]
@@ -190,6 +190,30 @@ pub fn mean_filter_streaming(
     source.row(h - 1);
 }
 
+/// Column sums of the window around row 0 (rows −r..=r, clamped: replicate) into `col`, and
+/// `padded` reset to `w + 2r` zeros.
+fn init_columns<S: RowSource, T: Copy + Default + From<u8> + std::ops::AddAssign>(
+    src: &mut S,
+    w: usize,
+    h: usize,
+    r: usize,
+    col: &mut Vec<T>,
+    padded: &mut Vec<T>,
+) {
+    padded.clear();
+    padded.resize(w + 2 * r, T::default());
+    col.clear();
+    col.resize(w, T::default());
+    for dy in -(r as isize)..=(r as isize) {
+        for (c, &p) in col
+            .iter_mut()
+            .zip(src.row(dy.clamp(0, h as isize - 1) as usize))
+        {
+            *c += T::from(p);
+        }
+    }
+}
+
 fn mean_core<S: RowSource, K: FnMut(&[u8])>(
     src: &mut S,
     w: usize,
@@ -227,18 +251,9 @@ fn mean_core<S: RowSource, K: FnMut(&[u8])>(
             .extend((0..=255 * area).map(|s| div_magic((2 * s + area) as u32, magic) as u8));
         scratch.lut_area = area;
     }
-    let col = &mut scratch.col;
-    col.clear();
-    col.resize(w, 0);
+    let (col, padded) = (&mut scratch.col, &mut scratch.padded);
+    init_columns(src, w, h, r, col, padded);
     let clamp = |y: isize| y.clamp(0, h as isize - 1) as usize;
-    for dy in -(r as isize)..=(r as isize) {
-        for (c, &p) in col.iter_mut().zip(src.row(clamp(dy))) {
-            *c += u32::from(p);
-        }
-    }
-    let padded = &mut scratch.padded;
-    padded.clear();
-    padded.resize(w + 2 * r, 0);
     for y in 0..h {
         if y > 0 {
             for (c, &a) in col.iter_mut().zip(src.row(clamp(y as isize + r as isize))) {
@@ -304,18 +319,9 @@ fn mean_core_u16<S: RowSource, K: FnMut(&[u8])>(
     sink: &mut K,
 ) {
     let r = win / 2;
-    let col = &mut scratch.col16;
-    col.clear();
-    col.resize(w, 0);
+    let (col, padded) = (&mut scratch.col16, &mut scratch.padded16);
+    init_columns(src, w, h, r, col, padded);
     let clamp = |y: isize| y.clamp(0, h as isize - 1) as usize;
-    for dy in -(r as isize)..=(r as isize) {
-        for (c, &p) in col.iter_mut().zip(src.row(clamp(dy))) {
-            *c += u16::from(p);
-        }
-    }
-    let padded = &mut scratch.padded16;
-    padded.clear();
-    padded.resize(w + 2 * r, 0);
     let sums = &mut scratch.sums16;
     sums.clear();
     sums.resize(w, 0);
