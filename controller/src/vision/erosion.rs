@@ -14,7 +14,9 @@
 //! R = 25, the row passes being serial). Now the mask is packed 64 pixels to a `u64` word and the
 //! R cross erosions are bitwise AND / shift on words (two words per SSE2 instruction): measured
 //! with callgrind at 640×480 and R = 25, ≈4.9 instructions per pixel in all (packing, 25 steps,
-//! unpacking, counting), and the working set (two bit planes, 38 KB) stays in L1/L2. A step after which nothing can change
+//! unpacking, counting), and the working set (two bit planes, 38 KB) stays in L1/L2. The price
+//! is that the cost now grows with R (≈0.065·R instructions per pixel for the steps): the old
+//! distance transform's flat cost is only reached again near R ≈ 500, far above the paper's 25. A step after which nothing can change
 //! is skipped: after `w + h` steps the result is final (every pixel of the frame is within
 //! L1 distance w + h − 2 of every other), so huge R cost no more than that.
 
