@@ -194,10 +194,8 @@ pub struct CameraRenderer {
     row_runs: Vec<usize>,
     /// The frame split into row bands, one per render thread.
     bands: Vec<Band>,
-    /// Noise table as (positive part, negative part) byte pairs: a pixel byte `v` becomes
-    /// `v.saturating_add(pos).saturating_sub(neg)`. Empty when σ = 0.
-    noise_pos: Vec<u8>,
-    noise_neg: Vec<u8>,
+    /// The noise table.
+    noise: NoiseTable,
     /// Texture multipliers (256 = 1.0, at most 1023) of a 256 × 256 tile of cells for the last
     /// contrast used.
     texture: Vec<u16>,
@@ -213,6 +211,19 @@ pub struct CameraRenderer {
     /// Frames rendered so far (the noise counter's high part).
     frame_no: u64,
     frame: Vec<u8>,
+}
+
+/// The renderer's table of [`NOISE_TABLE_BYTES`] noise offsets.
+#[derive(Debug, Clone)]
+enum NoiseTable {
+    /// σ = 0.
+    None,
+    /// Every offset within ±127 (σ up to ~40): a pixel byte `v` becomes
+    /// `v.saturating_add_signed(n)`, computed as a signed saturating add on `v ^ 0x80` (one
+    /// table to read, and the compiler vectorises it).
+    Signed(Vec<i8>),
+    /// Otherwise, as (positive part, negative part): `v.saturating_add(pos).saturating_sub(neg)`.
+    Split(Vec<u8>, Vec<u8>),
 }
 
 /// What every band of one frame reads.
@@ -235,8 +246,7 @@ struct FrameCtx<'a> {
     horizon: [u8; 3],
     /// Ground metres to 32.32 fixed-point texture cells.
     scale: f64,
-    noise_pos: &'a [u8],
-    noise_neg: &'a [u8],
+    noise: &'a NoiseTable,
     rng: CounterRng,
     frame_no: u64,
 }
@@ -425,24 +435,25 @@ impl CameraRenderer {
             })
             .collect();
         let rng = CounterRng::new(seed, stream::CAMERA);
-        let (noise_pos, noise_neg) = if noise_sigma > 0.0 {
+        let noise = if noise_sigma > 0.0 {
             let lut = noise_table(noise_sigma);
             // Table draws use counters below 2^32; per-frame offsets use frame << 32 | block.
-            let pos_of = lut.map(|n| n.clamp(0, 255) as u8);
-            let neg_of = lut.map(|n| (-n).clamp(0, 255) as u8);
-            let (mut pos, mut neg) = (vec![0; NOISE_TABLE_BYTES], vec![0; NOISE_TABLE_BYTES]);
-            for (k, (p, n)) in pos
-                .chunks_exact_mut(8)
-                .zip(neg.chunks_exact_mut(8))
-                .enumerate()
-            {
-                for ((p, n), b) in p.iter_mut().zip(n).zip(rng.bits(k as u64).to_le_bytes()) {
-                    (*p, *n) = (pos_of[b as usize], neg_of[b as usize]);
+            let mut draws = vec![0i16; NOISE_TABLE_BYTES];
+            for (k, d) in draws.chunks_exact_mut(8).enumerate() {
+                for (d, b) in d.iter_mut().zip(rng.bits(k as u64).to_le_bytes()) {
+                    *d = lut[b as usize];
                 }
             }
-            (pos, neg)
+            if lut.iter().all(|n| (-127..=127).contains(n)) {
+                NoiseTable::Signed(draws.iter().map(|&n| n as i8).collect())
+            } else {
+                NoiseTable::Split(
+                    draws.iter().map(|&n| n.clamp(0, 255) as u8).collect(),
+                    draws.iter().map(|&n| (-n).clamp(0, 255) as u8).collect(),
+                )
+            }
         } else {
-            (Vec::new(), Vec::new())
+            NoiseTable::None
         };
         let mut r = CameraRenderer {
             model,
@@ -454,8 +465,7 @@ impl CameraRenderer {
             runs,
             row_runs,
             bands: Vec::new(),
-            noise_pos,
-            noise_neg,
+            noise,
             texture: Vec::new(),
             colour_lut: vec![[0; 3]; 4096],
             texture_contrast: f64::NAN,
@@ -642,8 +652,7 @@ impl CameraRenderer {
             bases,
             horizon,
             scale: 4_294_967_296.0 / cell,
-            noise_pos: &self.noise_pos,
-            noise_neg: &self.noise_neg,
+            noise: &self.noise,
             rng: self.rng,
             frame_no: self.frame_no,
         };
@@ -735,7 +744,7 @@ impl Band {
         }
         // Noise: each frame block adds a window of the table at an offset drawn for (frame,
         // block); the band adds the part of each block that falls in its rows.
-        if !ctx.noise_pos.is_empty() {
+        if !matches!(ctx.noise, NoiseTable::None) {
             let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
             let start = self.row0 * ctx.frame_w * 3;
             let mut at = 0;
@@ -747,10 +756,20 @@ impl Band {
                 let off = (ctx.rng.bits(ctx.frame_no << 32 | 1 << 31 | block as u64) % span)
                     as usize
                     + in_block;
-                let pos = &ctx.noise_pos[off..off + len];
-                let neg = &ctx.noise_neg[off..off + len];
-                for ((b, &p), &n) in out[at..at + len].iter_mut().zip(pos).zip(neg) {
-                    *b = b.saturating_add(p).saturating_sub(n);
+                let out = &mut out[at..at + len];
+                match ctx.noise {
+                    NoiseTable::None => {}
+                    NoiseTable::Signed(t) => {
+                        for (b, &n) in out.iter_mut().zip(&t[off..off + len]) {
+                            *b = (((*b ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80;
+                        }
+                    }
+                    NoiseTable::Split(pos, neg) => {
+                        let (pos, neg) = (&pos[off..off + len], &neg[off..off + len]);
+                        for ((b, &p), &n) in out.iter_mut().zip(pos).zip(neg) {
+                            *b = b.saturating_add(p).saturating_sub(n);
+                        }
+                    }
                 }
                 at += len;
             }
@@ -1240,6 +1259,23 @@ mod tests {
             r.render(&world(), Pose2::default(), 1.0);
             assert!(r.frame_bytes().is_empty());
         }
+    }
+
+    /// The signed noise table adds exactly what the (positive, negative) pair adds, for every
+    /// byte and offset it can hold; large σ (offsets beyond ±127) keeps the pair.
+    #[test]
+    fn signed_noise_equals_the_saturating_pair() {
+        for v in 0..=255u8 {
+            for n in -127..=127i16 {
+                let (p, q) = (n.clamp(0, 255) as u8, (-n).clamp(0, 255) as u8);
+                let signed = (((v ^ 0x80) as i8).saturating_add(n as i8) as u8) ^ 0x80;
+                assert_eq!(signed, v.saturating_add(p).saturating_sub(q), "{v} {n}");
+            }
+        }
+        let small = CameraRenderer::new(model(16, 12), 4.0, 1);
+        assert!(matches!(small.noise, NoiseTable::Signed(_)));
+        let large = CameraRenderer::new(model(16, 12), 60.0, 1);
+        assert!(matches!(large.noise, NoiseTable::Split(..)));
     }
 
     #[test]
