@@ -18,17 +18,20 @@
 //!   the order of their centres.
 //!
 //! How it stays exact without the O(n²) matrix:
-//! * `d_c`: a grid with cells of side `r` counts the pairs with `d ≤ r` (3×3 neighbourhoods,
-//!   stopping early past a cap). A search on `r` (×4 / ÷4 steps, then geometric bisection) finds
-//!   an `r` whose count lies in `[k+1, 2(k+1)+n]`; the distances of those pairs are collected and
-//!   the rank-`k` one selected. Every pair shorter than it is within `r`, so the result is the
-//!   exact rank-`k` distance. Cost: O(n log n) per probe (sort of cell keys) plus the pairs within
-//!   the probe radius; the final collection holds O(k + n) distances instead of n²/2.
-//! * ρ: one grid with cells of side `d_c`.
-//! * δ: the nearest earlier point within the 3×3 cells of a grid of side `c`, accepted only if
-//!   its distance is `≤ c` (then no unvisited point can be nearer, and all ties were visited).
-//!   Points that find none retry on grids of side `4c, 16c, ...` until the cell covers the whole
-//!   set, which always succeeds. Only density peaks climb far, so this is near-linear on scans.
+//! * One pair list: a cell-list grid ([`CellGrid`], O(n) build, no sort) offers every pair in
+//!   the same or adjacent cells of side `≥ r`; those with `d ≤ r` are kept. A search on `r`
+//!   (starting at the previous set's d_c × 1.25, else an area estimate; ×4 / ÷4 steps, then
+//!   geometric bisection) finds an `r` with between `k+1` and `4(k+1)+2n` such pairs. Every pair
+//!   shorter than the rank-`k` distance is then in the list, so selecting rank `k` in it
+//!   (`select_nth_unstable`, O(list)) gives the exact d_c. Only the speed depends on the previous
+//!   set; the result does not.
+//! * ρ: every pair with `d < d_c ≤ r` is in the list: one pass over it.
+//! * Order: counting sort on ρ (ρ ≤ n − 1), which is stable, so ties stay by index.
+//! * δ: one more pass over the list gives each point its nearest earlier point within `r`
+//!   (lexicographic `(d, position)`, so ties go to the earliest); no farther point can be nearer.
+//!   Points with none (density peaks, mostly) retry on grids of radius `4r, 16r, ...`, accepting
+//!   only within the grid's radius, until it covers the whole set; with few of them left they
+//!   scan the earlier points directly.
 
 use super::ClusterConfig;
 use super::grid::{CellGrid, bounds, dist};
@@ -116,29 +119,38 @@ pub fn assign_labels(
     }
 }
 
-/// The bounding-box diagonal and the smallest grid cell used on it (which keeps cell coordinates
-/// far from i64 overflow for any input).
-fn extent_and_min_cell(points: &[Point2]) -> (Real, Real) {
-    let (x0, y0, x1, y1) = bounds(points);
-    let extent = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
-    (extent, if extent > 0.0 { extent * 1e-9 } else { 1.0 })
+/// The bounding box and its diagonal.
+fn bbox_and_extent(points: &[Point2]) -> ((Real, Real, Real, Real), Real) {
+    let b = bounds(points);
+    let (x0, y0, x1, y1) = b;
+    (b, ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt())
 }
+
+/// One candidate pair within the collection radius: (distance, i, j), `i < j`.
+type Pair = (Real, u32, u32);
 
 /// Reusable exact density-peak clustering (buffers kept between scans).
 #[derive(Debug, Clone, Default)]
 pub struct DensityPeaks {
     result: DpcResult,
     grid: CellGrid,
-    tiers: Vec<CellGrid>,
-    pairs: Vec<Real>,
+    /// Every pair within the collection radius (after the d_c selection, in no useful order).
+    pairs: Vec<Pair>,
+    /// Position of each point in `result.order`.
     pos: Vec<u32>,
+    /// Nearest earlier point found so far per point: (distance, its position in the order).
+    best: Vec<(Real, u32)>,
     pending: Vec<u32>,
+    rho_counts: Vec<u32>,
     counts: Vec<usize>,
     renumber: Vec<Option<u32>>,
+    /// The previous set's d_c: where the next radius search starts (only speed depends on it).
+    dc_hint: Real,
 }
 
-/// Below this many points the O(n²) scans are as fast as the grids.
-const SMALL: usize = 48;
+/// With at most this many points left after the pair list, δ scans the earlier points directly
+/// instead of building wider grids.
+const FEW_PENDING: usize = 8;
 
 impl DensityPeaks {
     /// The last result.
@@ -149,137 +161,100 @@ impl DensityPeaks {
     /// Clusters `points` (finite, in scan order) by the definition in the module doc.
     pub fn run(&mut self, points: &[Point2], cfg: &ClusterConfig) -> &DpcResult {
         let n = points.len();
-        let (extent, min_cell) = extent_and_min_cell(points);
-        self.result.dc_m = self.cutoff(points, cfg.dc_quantile, extent, min_cell);
-        let dc = self.result.dc_m;
+        let (bbox, extent) = bbox_and_extent(points);
+        let radius = self.collect_pairs(points, cfg.dc_quantile, bbox, extent);
+        let dc = self.select_cutoff(points.len(), cfg.dc_quantile);
+        self.result.dc_m = dc;
+        if dc > 0.0 {
+            self.dc_hint = dc;
+        }
 
-        // Eq. (9)-(10): ρ with the cut-off kernel (strict <).
+        // Eq. (9)-(10): ρ with the cut-off kernel (strict <); every pair with d < d_c ≤ radius is
+        // in the list.
         let rho = &mut self.result.rho;
         rho.clear();
         rho.resize(n, 0);
-        if dc > 0.0 {
-            self.grid.build(points, dc.max(min_cell));
-            let g = &self.grid;
-            let sp = g.sorted_points();
-            for c in 0..g.cell_count() {
-                let spans = g.neighbour_spans(c);
-                let (s0, e0) = g.cell_span(c);
-                for a in s0..e0 {
-                    let p = &sp[a];
-                    let mut cnt = 0u32;
-                    for &(lo, hi) in &spans {
-                        for (b, q) in sp[lo..hi].iter().enumerate() {
-                            if lo + b != a && dist(p, q) < dc {
-                                cnt += 1;
-                            }
-                        }
-                    }
-                    rho[g.id(a) as usize] = cnt;
-                }
+        for &(d, i, j) in &self.pairs {
+            if d < dc {
+                rho[i as usize] += 1;
+                rho[j as usize] += 1;
             }
         }
-        density_order(&self.result.rho, &mut self.result.order);
+        density_order_counting(rho, &mut self.rho_counts, &mut self.result.order);
         self.pos.clear();
         self.pos.resize(n, 0);
         for (k, &i) in self.result.order.iter().enumerate() {
             self.pos[i as usize] = k as u32;
         }
 
-        // Eq. (11): δ and the nearest earlier point.
+        // Eq. (11): δ and the nearest earlier point. The list holds every pair within `radius`,
+        // so a point with an earlier one within it finds its nearest (ties: earliest in order).
+        self.best.clear();
+        self.best.resize(n, (Real::INFINITY, u32::MAX));
+        {
+            let (pos, best) = (&self.pos, &mut self.best);
+            for &(d, i, j) in &self.pairs {
+                let (pi, pj) = (pos[i as usize], pos[j as usize]);
+                let (later, earlier) = if pj < pi { (i, pj) } else { (j, pi) };
+                let b = &mut best[later as usize];
+                if (d, earlier) < *b {
+                    *b = (d, earlier);
+                }
+            }
+        }
         self.result.delta_m.clear();
         self.result.delta_m.resize(n, 0.0);
         self.result.parent.clear();
         self.result.parent.resize(n, None);
-        if let Some(&first) = self.result.order.first() {
-            let f = &points[first as usize];
-            self.result.delta_m[first as usize] =
-                points.iter().map(|q| dist(f, q)).fold(0.0, Real::max);
-        }
-        let mut tier_cell = dc.max(min_cell);
-        let mut tiers_built = 0usize;
         let mut pending = std::mem::take(&mut self.pending);
         pending.clear();
-        if n <= SMALL || dc <= 0.0 {
-            pending.extend(self.result.order.iter().skip(1));
-        } else {
-            // Tier 0 on the ρ grid (cells of side d_c), swept cell by cell.
-            let g = &self.grid;
-            let sp = g.sorted_points();
-            let res = &mut self.result;
-            for c in 0..g.cell_count() {
-                let spans = g.neighbour_spans(c);
-                let (s0, e0) = g.cell_span(c);
-                for a in s0..e0 {
-                    let i = g.id(a) as usize;
-                    let my = self.pos[i];
-                    if my == 0 {
-                        continue;
-                    }
-                    let p = &sp[a];
-                    let mut best: Option<(Real, u32)> = None;
-                    for &(lo, hi) in &spans {
-                        for (b, q) in sp[lo..hi].iter().enumerate() {
-                            let pj = self.pos[g.id(lo + b) as usize];
-                            if pj < my {
-                                let d = dist(p, q);
-                                if d <= tier_cell && best.is_none_or(|bb| (d, pj) < bb) {
-                                    best = Some((d, pj));
-                                }
-                            }
-                        }
-                    }
-                    match best {
-                        Some((d, pj)) => {
-                            res.delta_m[i] = d;
-                            res.parent[i] = Some(res.order[pj as usize]);
-                        }
-                        None => pending.push(i as u32),
-                    }
-                }
+        for (k, &i) in self.result.order.iter().enumerate() {
+            let (d, pj) = self.best[i as usize];
+            if k == 0 {
+                let f = &points[i as usize];
+                self.result.delta_m[i as usize] =
+                    points.iter().map(|q| dist(f, q)).fold(0.0, Real::max);
+            } else if pj != u32::MAX {
+                self.result.delta_m[i as usize] = d;
+                self.result.parent[i as usize] = Some(self.result.order[pj as usize]);
+            } else {
+                pending.push(i);
             }
-            tier_cell *= 4.0;
         }
-        if n > SMALL && !pending.is_empty() {
-            loop {
-                if tiers_built == self.tiers.len() {
-                    self.tiers.push(CellGrid::default());
-                }
-                self.tiers[tiers_built].build(points, tier_cell);
-                let grid = &self.tiers[tiers_built];
-                tiers_built += 1;
-                let last = tier_cell >= extent;
-                let pos = &self.pos;
-                let res = &mut self.result;
-                pending.retain(|&i| {
-                    let p = &points[i as usize];
-                    let my = pos[i as usize];
-                    let mut best: Option<(Real, u32)> = None;
-                    grid.for_each_near(p, |j| {
-                        let pj = pos[j as usize];
-                        if pj < my {
-                            let d = dist(p, &points[j as usize]);
-                            if d <= tier_cell && best.is_none_or(|(bd, bp)| (d, pj) < (bd, bp)) {
-                                best = Some((d, pj));
-                            }
+        // The rest (density peaks, mostly) search wider grids, radius ×4 each time, accepting a
+        // nearest earlier point only within the grid's radius (then none farther out can be
+        // nearer); the last grid's radius covers the whole set.
+        let mut tier = radius * 4.0;
+        while pending.len() > FEW_PENDING && tier.is_finite() {
+            let last = tier >= extent;
+            self.grid.build(points, bbox, tier);
+            let (grid, pos, res) = (&self.grid, &self.pos, &mut self.result);
+            pending.retain(|&i| {
+                let p = &points[i as usize];
+                let my = pos[i as usize];
+                let mut best: (Real, u32) = (Real::INFINITY, u32::MAX);
+                grid.for_each_near(i, |j| {
+                    let pj = pos[j as usize];
+                    if pj < my {
+                        let d = dist(p, &points[j as usize]);
+                        if d <= tier && (d, pj) < best {
+                            best = (d, pj);
                         }
-                        true
-                    });
-                    match best {
-                        Some((d, pj)) => {
-                            res.delta_m[i as usize] = d;
-                            res.parent[i as usize] = Some(res.order[pj as usize]);
-                            false
-                        }
-                        None => true,
                     }
                 });
-                if pending.is_empty() || last {
-                    break;
+                if best.1 == u32::MAX {
+                    return true;
                 }
-                tier_cell *= 4.0;
+                res.delta_m[i as usize] = best.0;
+                res.parent[i as usize] = Some(res.order[best.1 as usize]);
+                false
+            });
+            if last {
+                break;
             }
+            tier *= 4.0;
         }
-        // Whatever is left (small sets, or none if the tiers finished): scan earlier points.
+        // Whatever is left: scan the earlier points.
         for &i in &pending {
             let p = &points[i as usize];
             let my = self.pos[i as usize] as usize;
@@ -302,114 +277,126 @@ impl DensityPeaks {
 
     /// d_c alone (the exact quantile search of the module doc), for benchmarks and tools.
     pub fn cutoff_distance(&mut self, points: &[Point2], quantile: Real) -> Real {
-        let (extent, min_cell) = extent_and_min_cell(points);
-        self.cutoff(points, quantile, extent, min_cell)
+        let (bbox, extent) = bbox_and_extent(points);
+        self.collect_pairs(points, quantile, bbox, extent);
+        self.select_cutoff(points.len(), quantile)
     }
 
-    /// Exact d_c without the all-pairs list (see the module doc).
-    fn cutoff(&mut self, points: &[Point2], q: Real, extent: Real, min_cell: Real) -> Real {
+    /// Fills `pairs` with every pair within some radius `r` such that at least `k + 1` pairs
+    /// (k = the d_c rank) are that close, and not many more; returns `r` (0 with < 2 points).
+    fn collect_pairs(
+        &mut self,
+        points: &[Point2],
+        q: Real,
+        bbox: (Real, Real, Real, Real),
+        extent: Real,
+    ) -> Real {
         let n = points.len();
-        let pairs = n * n.saturating_sub(1) / 2;
-        if pairs == 0 {
+        self.pairs.clear();
+        let total = n * n.saturating_sub(1) / 2;
+        if total == 0 {
             return 0.0;
         }
-        let k = dc_rank(pairs, q);
-        self.pairs.clear();
-        if n <= SMALL {
-            for (i, p) in points.iter().enumerate() {
-                for b in &points[i + 1..] {
-                    self.pairs.push(dist(p, b));
-                }
-            }
+        let need = dc_rank(total, q) + 1;
+        let cap = 4 * need + 2 * n;
+        // Past every distance of the set (the diagonal, with room for rounding).
+        let everything = extent * 2.0 + 1.0;
+        let (x0, y0, x1, y1) = bbox;
+        let area = (x1 - x0) * (y1 - y0);
+        let mut r = if self.dc_hint > 0.0 && self.dc_hint < everything {
+            self.dc_hint * 1.25
         } else {
-            let need = k + 1;
-            let cap = 2 * need + n;
-            let (x0, y0, x1, y1) = bounds(points);
-            let area = (x1 - x0) * (y1 - y0);
-            let mut r = (q * area / std::f64::consts::PI)
+            (q * area / std::f64::consts::PI)
                 .sqrt()
                 .max(q * extent)
-                .max(min_cell);
-            let (mut lo, mut hi): (Option<Real>, Option<Real>) = (None, None);
-            let mut chosen = None;
-            for _ in 0..64 {
-                let c = self.count_within(points, r, cap, min_cell);
-                if c < need {
-                    lo = Some(r);
-                } else if c > cap {
-                    hi = Some(r);
-                } else {
-                    chosen = Some(r);
-                    break;
-                }
-                let next = match (lo, hi) {
-                    (Some(l), Some(h)) => (l * h).sqrt(),
-                    (Some(l), None) => l * 4.0,
-                    (None, Some(h)) => h / 4.0,
-                    (None, None) => extent,
-                };
-                if next == r || next <= min_cell * 0.5 {
-                    break;
-                }
-                r = next;
+                .max(extent * 1e-9)
+        };
+        let (mut lo, mut hi): (Option<Real>, Option<Real>) = (None, None);
+        for _ in 0..64 {
+            if !(r > 0.0 && r < everything) {
+                break;
             }
-            let r = chosen.or(hi).unwrap_or(extent.max(min_cell));
-            if self.grid.cell() != r.max(min_cell) {
-                self.grid.build(points, r.max(min_cell));
+            match self.pairs_within(points, bbox, r, cap) {
+                Some(c) if c >= need => return r,
+                Some(_) => lo = Some(r),
+                None => hi = Some(r),
             }
-            let g = &self.grid;
-            let sp = g.sorted_points();
-            for c in 0..g.cell_count() {
-                let spans = g.neighbour_spans(c);
-                let (s0, e0) = g.cell_span(c);
-                for a in s0..e0 {
-                    let p = &sp[a];
-                    for &(lo, hi) in &spans {
-                        // Each unordered pair once: the partner later in entry order.
-                        for q in &sp[lo.max(a + 1)..hi.max(a + 1)] {
-                            let d = dist(p, q);
-                            if d <= r {
-                                self.pairs.push(d);
-                            }
-                        }
-                    }
-                }
+            let next = match (lo, hi) {
+                (Some(l), Some(h)) => (l * h).sqrt(),
+                (Some(l), None) => l * 4.0,
+                (None, Some(h)) => h / 4.0,
+                (None, None) => everything,
+            };
+            if next == r {
+                break;
             }
+            r = next;
         }
-        if self.pairs.len() <= k {
-            // Cannot happen (the collection covers every pair within r and there are >= k+1);
-            // answer the largest collected distance rather than panic.
-            return self.pairs.iter().copied().fold(0.0, Real::max);
-        }
-        let (_, kth, _) = self.pairs.select_nth_unstable_by(k, Real::total_cmp);
-        *kth
+        // The search did not settle (e.g. masses of equal distances): a radius that is known to
+        // hold enough pairs, however many.
+        let r = hi.unwrap_or(everything);
+        self.pairs_within(points, bbox, r, usize::MAX);
+        r
     }
 
-    /// Number of unordered pairs with `d ≤ r`, stopping once it exceeds `cap`.
-    fn count_within(&mut self, points: &[Point2], r: Real, cap: usize, min_cell: Real) -> usize {
-        self.grid.build(points, r.max(min_cell));
-        let g = &self.grid;
-        let sp = g.sorted_points();
-        let mut ordered = 0usize;
-        let limit = 2 * cap + 2;
-        for c in 0..g.cell_count() {
-            let spans = g.neighbour_spans(c);
-            let (s0, e0) = g.cell_span(c);
-            for a in s0..e0 {
-                let p = &sp[a];
-                for &(lo, hi) in &spans {
-                    for (b, q) in sp[lo..hi].iter().enumerate() {
-                        if lo + b != a && dist(p, q) <= r {
-                            ordered += 1;
-                        }
-                    }
-                }
-                if ordered > limit {
-                    return ordered / 2;
-                }
+    /// Collects the pairs within `r` into `pairs`; `None` (list incomplete) once more than `cap`.
+    fn pairs_within(
+        &mut self,
+        points: &[Point2],
+        bbox: (Real, Real, Real, Real),
+        r: Real,
+        cap: usize,
+    ) -> Option<usize> {
+        self.pairs.clear();
+        self.grid.build(points, bbox, r);
+        let pairs = &mut self.pairs;
+        let complete = self.grid.for_each_candidate_pair(|i, j| {
+            let d = dist(&points[i as usize], &points[j as usize]);
+            if d <= r {
+                pairs.push((d, i.min(j), i.max(j)));
             }
+            pairs.len() <= cap
+        });
+        complete.then_some(self.pairs.len())
+    }
+
+    /// The rank-k distance among the collected pairs (reorders them).
+    fn select_cutoff(&mut self, n: usize, q: Real) -> Real {
+        let total = n * n.saturating_sub(1) / 2;
+        if total == 0 {
+            return 0.0;
         }
-        ordered / 2
+        let k = dc_rank(total, q);
+        if self.pairs.len() <= k {
+            // Cannot happen (the list covers every pair within its radius and holds >= k+1);
+            // answer the largest collected distance rather than panic.
+            return self.pairs.iter().map(|p| p.0).fold(0.0, Real::max);
+        }
+        self.pairs
+            .select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0))
+            .1
+            .0
+    }
+}
+
+/// [`density_order`] by counting sort (ρ ≤ n − 1): ρ descending, index ascending.
+fn density_order_counting(rho: &[u32], counts: &mut Vec<u32>, order: &mut Vec<u32>) {
+    let max = rho.iter().copied().max().unwrap_or(0) as usize;
+    counts.clear();
+    counts.resize(max + 2, 0);
+    // counts[max − ρ + 1] += 1, then prefix sums give each ρ's first slot.
+    for &r in rho {
+        counts[max - r as usize + 1] += 1;
+    }
+    for b in 1..counts.len() {
+        counts[b] += counts[b - 1];
+    }
+    order.clear();
+    order.resize(rho.len(), 0);
+    for (i, &r) in rho.iter().enumerate() {
+        let slot = &mut counts[max - r as usize];
+        order[*slot as usize] = i as u32;
+        *slot += 1;
     }
 }
 
@@ -502,6 +489,76 @@ mod tests {
         let fast = dpc.run(&pts, &c).clone();
         assert_eq!(fast, dpc_brute_force(&pts, &c));
         assert!(fast.centres.len() >= 10);
+    }
+
+    #[test]
+    fn counting_order_equals_the_sorted_order() {
+        let mut counts = Vec::new();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for rho in [vec![], vec![0], vec![3, 1, 3, 0, 2, 1, 3], vec![5; 9]] {
+            density_order(&rho, &mut a);
+            density_order_counting(&rho, &mut counts, &mut b);
+            assert_eq!(a, b, "{rho:?}");
+        }
+    }
+
+    /// The d_c hint carried from one set to the next changes the search, never the result:
+    /// one reused instance over a sequence of very different sets equals fresh brute force.
+    #[test]
+    fn reused_instance_equals_brute_force_on_every_set() {
+        let c = cfg(0, 0.3, 5);
+        let mut dpc = DensityPeaks::default();
+        let sets = [
+            crate::lidar::synthetic::clustered_points(400, 3),
+            vec![Point2::new(0.5, 0.5); 60],
+            (0..300)
+                .map(|i| Point2::new(i as f64 * 1e-4, 0.0))
+                .collect(),
+            crate::lidar::synthetic::clustered_points(90, 4)
+                .into_iter()
+                .map(|p| Point2::new(p.x * 100.0 + 1e5, p.y * 100.0))
+                .collect(),
+            vec![Point2::new(1.0, 2.0)],
+            vec![],
+            crate::lidar::synthetic::clustered_points(700, 5),
+        ];
+        for pts in sets.iter().chain(sets.iter().rev()) {
+            assert_eq!(
+                dpc.run(pts, &c),
+                &dpc_brute_force(pts, &c),
+                "n = {}",
+                pts.len()
+            );
+            assert_eq!(
+                dpc.cutoff_distance(pts, 0.02),
+                crate::cluster::reference::cutoff_brute_force(pts, 0.02)
+            );
+        }
+    }
+
+    /// A 3200-beam scan of the six tubes and tree rows, with duplicated points: the pipeline's
+    /// kind of input.
+    #[test]
+    fn scan_points_with_duplicates_match_reference() {
+        use crate::lidar::synthetic::{scan_circles, six_tubes, tree_rows};
+        let mut world = six_tubes();
+        world.extend(tree_rows());
+        let scan = scan_circles(Point2::origin(), 0.0, &world, 3200, 0.003, 0.002, 11);
+        let mut pts: Vec<Point2> = scan
+            .ranges_m
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.is_finite() && **r <= 3.0)
+            .map(|(i, &r)| {
+                let a = scan.angle_min_rad + i as f64 * scan.angle_increment_rad;
+                Point2::new(r as f64 * a.cos(), r as f64 * a.sin())
+            })
+            .collect();
+        let dup: Vec<Point2> = pts.iter().step_by(7).copied().collect();
+        pts.extend(dup);
+        let c = ClusterConfig::default();
+        let mut dpc = DensityPeaks::default();
+        assert_eq!(dpc.run(&pts, &c), &dpc_brute_force(&pts, &c));
     }
 
     fn point_set() -> impl Strategy<Value = Vec<Point2>> {

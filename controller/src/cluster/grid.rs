@@ -1,23 +1,13 @@
-//! A uniform grid over a point set, stored as sorted cell keys (no hash map, no dense array), so
-//! any cell size works whatever the extent. Used by the exact density-peak clustering.
+//! A uniform grid over a point set as a cell list: a dense table of cell heads plus one "next"
+//! link per point, built in O(n) (no sort, no hash map). Used by the exact density-peak
+//! clustering.
+//!
+//! The grid is built for a search radius `r`: its cells are at least `r` wide (plus a margin for
+//! rounding), so any two points within `r` of each other lie in the same or in adjacent cells. When
+//! cells of side `r` would be too many for the table ([`MAX_CELLS`]), the cells grow; that only
+//! makes neighbourhoods larger, never incomplete.
 
 use crate::math::{Point2, Real};
-
-/// Points bucketed into square cells of side `cell`; neighbourhood queries visit the 3×3 cells
-/// around a point, which covers every point within distance `cell` of it.
-#[derive(Debug, Clone, Default)]
-pub struct CellGrid {
-    cell: Real,
-    min_x: Real,
-    min_y: Real,
-    /// (cell key, point index), sorted. Key = row << 32 | column, both offset by 1 so that the
-    /// neighbours of row/column 0 do not underflow.
-    entries: Vec<(u64, u32)>,
-    /// (cell key, first entry, end entry), sorted.
-    cells: Vec<(u64, u32, u32)>,
-    /// The points in entry order (for cache-friendly sweeps).
-    sorted: Vec<Point2>,
-}
 
 /// The distance every clustering stage uses: `sqrt(dx² + dy²)` (symmetric bit for bit).
 #[inline]
@@ -38,99 +28,130 @@ pub fn bounds(points: &[Point2]) -> (Real, Real, Real, Real) {
     )
 }
 
-/// Cell coordinates stay below this (the caller's smallest cell is 1e-9 of the extent).
-const MAX_COORD: Real = (1u64 << 31) as Real;
+/// Most cells the head table holds (256 KiB of `u32`); larger grids get wider cells.
+pub const MAX_CELLS: usize = 1 << 16;
+
+/// End of a cell's chain.
+const NONE: u32 = u32::MAX;
+
+/// Points bucketed into square cells; see the module doc.
+#[derive(Debug, Clone, Default)]
+pub struct CellGrid {
+    radius: Real,
+    cell: Real,
+    inv_cell: Real,
+    min_x: Real,
+    min_y: Real,
+    cols: usize,
+    rows: usize,
+    /// First point of each cell, `NONE` if empty. Between builds every entry is `NONE` (a build
+    /// resets only the cells the previous build used).
+    head: Vec<u32>,
+    /// Next point in the same cell, `NONE` at the end.
+    next: Vec<u32>,
+    /// Cell of each point.
+    cell_of: Vec<u32>,
+}
 
 impl CellGrid {
-    /// Side of the cells.
-    pub fn cell(&self) -> Real {
-        self.cell
+    /// The radius the grid was last built for.
+    pub fn radius(&self) -> Real {
+        self.radius
     }
 
-    /// Rebuilds the grid over `points` with cells of side `cell` (> 0), reusing the buffers.
-    pub fn build(&mut self, points: &[Point2], cell: Real) {
-        let (min_x, min_y, _, _) = bounds(points);
+    /// Rebuilds the grid over `points` (bounding box `bbox`, as [`bounds`] gives it) so that
+    /// every pair within `radius` (> 0) lies in the same or in adjacent cells. Reuses the buffers.
+    pub fn build(&mut self, points: &[Point2], bbox: (Real, Real, Real, Real), radius: Real) {
+        for &c in &self.cell_of {
+            self.head[c as usize] = NONE;
+        }
+        let (x0, y0, x1, y1) = bbox;
+        let magnitude = x0.abs().max(x1.abs()).max(y0.abs()).max(y1.abs());
+        // The margin covers the rounding of `(x − min) / cell`: two points within `radius` then
+        // never land two cells apart.
+        let mut cell = radius * (1.0 + 1e-9) + 8.0 * Real::EPSILON * magnitude;
+        if !(cell > 0.0) {
+            cell = 1.0;
+        }
+        let (w, h) = (x1 - x0, y1 - y0);
+        let dims = |cell: Real| ((w / cell).floor() + 1.0, (h / cell).floor() + 1.0);
+        // Bounded: every doubling halves both dimensions (and non-finite input stops at once).
+        for _ in 0..2100 {
+            let (c, r) = dims(cell);
+            if c * r <= MAX_CELLS as Real || !(c * r).is_finite() {
+                break;
+            }
+            cell *= 2.0;
+        }
+        let (c, r) = dims(cell);
+        self.cols = (c as usize).clamp(1, MAX_CELLS);
+        self.rows = (r as usize).clamp(1, MAX_CELLS / self.cols);
+        self.radius = radius;
         self.cell = cell;
-        self.min_x = min_x;
-        self.min_y = min_y;
-        self.entries.clear();
-        for (i, p) in points.iter().enumerate() {
-            let (r, c) = self.coords(p);
-            self.entries.push((key(r, c), i as u32));
+        self.inv_cell = 1.0 / cell;
+        self.min_x = x0;
+        self.min_y = y0;
+        let cells = self.cols * self.rows;
+        if self.head.len() < cells {
+            self.head.resize(cells, NONE);
         }
-        self.entries.sort_unstable();
-        self.sorted.clear();
-        self.sorted
-            .extend(self.entries.iter().map(|&(_, i)| points[i as usize]));
-        self.cells.clear();
-        let mut start = 0usize;
-        for k in 1..=self.entries.len() {
-            if k == self.entries.len() || self.entries[k].0 != self.entries[start].0 {
-                self.cells
-                    .push((self.entries[start].0, start as u32, k as u32));
-                start = k;
-            }
+        self.next.clear();
+        self.next.resize(points.len(), NONE);
+        self.cell_of.clear();
+        // Inserting in reverse keeps each chain in ascending point order.
+        self.cell_of.resize(points.len(), 0);
+        for (i, p) in points.iter().enumerate().rev() {
+            let c = self.cell_index(p);
+            self.cell_of[i] = c as u32;
+            self.next[i] = self.head[c];
+            self.head[c] = i as u32;
         }
     }
 
-    /// Number of non-empty cells.
-    pub fn cell_count(&self) -> usize {
-        self.cells.len()
-    }
-
-    /// Entries `[start, end)` of cell `c`.
-    pub fn cell_span(&self, c: usize) -> (usize, usize) {
-        (self.cells[c].1 as usize, self.cells[c].2 as usize)
-    }
-
-    /// The points in entry order; entry `e` is point `id(e)`.
-    pub fn sorted_points(&self) -> &[Point2] {
-        &self.sorted
-    }
-
-    /// Original index of entry `e`.
+    /// Cell of `p` (row-major; coordinates clamp into the grid, NaN goes to 0).
     #[inline]
-    pub fn id(&self, e: usize) -> u32 {
-        self.entries[e].1
+    fn cell_index(&self, p: &Point2) -> usize {
+        let col = (((p.x - self.min_x) * self.inv_cell).floor() as usize).min(self.cols - 1);
+        let row = (((p.y - self.min_y) * self.inv_cell).floor() as usize).min(self.rows - 1);
+        row * self.cols + col
     }
 
-    /// The 3×3 neighbourhood of cell `c` as three entry spans, one per row: within a row the
-    /// cells of columns `col−1 ..= col+1` are adjacent in the sorted entries.
-    pub fn neighbour_spans(&self, c: usize) -> [(usize, usize); 3] {
-        let k = self.cells[c].0;
-        let (row, col) = (k >> 32, k & 0xFFFF_FFFF);
-        let mut out = [(0, 0); 3];
-        for (slot, r) in out.iter_mut().zip([row - 1, row, row + 1]) {
-            let (lo, hi) = (key(r, col - 1), key(r, col + 1));
-            let a = self.cells.partition_point(|&(k, _, _)| k < lo);
-            let b = self.cells.partition_point(|&(k, _, _)| k <= hi);
-            if a < b {
-                *slot = (self.cells[a].1 as usize, self.cells[b - 1].2 as usize);
-            }
-        }
-        out
-    }
-
-    /// Row and column of `p`, offset by 1 (NaN and out-of-range inputs clamp, never panic).
-    fn coords(&self, p: &Point2) -> (u64, u64) {
-        let f = |v: Real| (v / self.cell).floor().clamp(0.0, MAX_COORD) as u64 + 1;
-        (f(p.y - self.min_y), f(p.x - self.min_x))
-    }
-
-    /// Calls `f(j)` for every point `j` in the 3×3 cells around `p` (including `p` itself if it
-    /// is in the grid) until `f` returns `false`. Returns `false` if stopped early.
+    /// Calls `f(j)` for every point `j` of cell `c`'s chain, from `start`.
     #[inline]
-    pub fn for_each_near(&self, p: &Point2, mut f: impl FnMut(u32) -> bool) -> bool {
-        let (r, c) = self.coords(p);
-        for row in r - 1..=r + 1 {
-            let (lo, hi) = (key(row, c - 1), key(row, c + 1));
-            let first = self.cells.partition_point(|&(k, _, _)| k < lo);
-            for &(k, s, e) in &self.cells[first..] {
-                if k > hi {
-                    break;
-                }
-                for &(_, j) in &self.entries[s as usize..e as usize] {
-                    if !f(j) {
+    fn walk(&self, mut j: u32, f: &mut impl FnMut(u32) -> bool) -> bool {
+        while j != NONE {
+            if !f(j) {
+                return false;
+            }
+            j = self.next[j as usize];
+        }
+        true
+    }
+
+    /// Calls `f(i, j)` (`i ≠ j`) once for every unordered pair of points in the same or in
+    /// adjacent cells (a superset of the pairs within the radius), point by point in index order
+    /// of `i`, until `f` returns `false`. Returns `false` if stopped early.
+    pub fn for_each_candidate_pair(&self, mut f: impl FnMut(u32, u32) -> bool) -> bool {
+        let cols = self.cols;
+        for i in 0..self.next.len() {
+            let c = self.cell_of[i] as usize;
+            let (row, col) = (c / cols, c % cols);
+            let mut g = |j: u32| f(i as u32, j);
+            // Same cell: the points after i in its chain.
+            if !self.walk(self.next[i], &mut g) {
+                return false;
+            }
+            // The four "forward" neighbours: east, and the three cells of the next row. Every
+            // pair of adjacent cells has exactly one of them forward of the other.
+            if col + 1 < cols && !self.walk(self.head[c + 1], &mut g) {
+                return false;
+            }
+            if row + 1 < self.rows {
+                let below = c + cols;
+                let lo = if col > 0 { below - 1 } else { below };
+                let hi = if col + 1 < cols { below + 1 } else { below };
+                for cell in lo..=hi {
+                    if !self.walk(self.head[cell], &mut g) {
                         return false;
                     }
                 }
@@ -138,9 +159,64 @@ impl CellGrid {
         }
         true
     }
+
+    /// Calls `f(j)` for every point `j` in the 3×3 cells around point `i`'s cell (including `i`
+    /// itself).
+    pub fn for_each_near(&self, i: u32, mut f: impl FnMut(u32)) {
+        let c = self.cell_of[i as usize] as usize;
+        let (row, col) = (c / self.cols, c % self.cols);
+        let (c0, c1) = (col.saturating_sub(1), (col + 1).min(self.cols - 1));
+        for r in row.saturating_sub(1)..=(row + 1).min(self.rows - 1) {
+            for cell in r * self.cols + c0..=r * self.cols + c1 {
+                self.walk(self.head[cell], &mut |j| {
+                    f(j);
+                    true
+                });
+            }
+        }
+    }
 }
 
-#[inline]
-fn key(row: u64, col: u64) -> u64 {
-    (row << 32) | col
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Every pair within the radius is offered exactly once, whatever the cell count.
+        #[test]
+        fn candidate_pairs_cover_the_radius_once(
+            pts in prop::collection::vec((-3.0..3.0f64, -3.0..3.0f64), 0..120),
+            radius in 1e-6..4.0f64,
+            tiny in proptest::bool::ANY,
+        ) {
+            let mut pts: Vec<Point2> = pts.into_iter().map(|(x, y)| Point2::new(x, y)).collect();
+            if tiny {
+                // A far-away, spread-out set with a tiny radius: the cells must grow.
+                pts.push(Point2::new(1e6, -1e6));
+            }
+            let mut g = CellGrid::default();
+            g.build(&pts, bounds(&pts), radius);
+            let mut seen = std::collections::BTreeMap::new();
+            g.for_each_candidate_pair(|i, j| {
+                *seen.entry((i.min(j), i.max(j))).or_insert(0) += 1;
+                true
+            });
+            prop_assert!(seen.values().all(|&c| c == 1));
+            for i in 0..pts.len() {
+                for j in i + 1..pts.len() {
+                    if dist(&pts[i], &pts[j]) <= radius {
+                        prop_assert!(seen.contains_key(&(i as u32, j as u32)), "{i} {j}");
+                    }
+                }
+            }
+            // A rebuild over other points leaves no stale chains.
+            let half = &pts[..pts.len() / 2];
+            g.build(half, bounds(half), radius * 2.0);
+            g.for_each_candidate_pair(|i, j| {
+                assert!((i as usize) < half.len() && (j as usize) < half.len());
+                true
+            });
+        }
+    }
 }
