@@ -15,8 +15,14 @@ pub fn pose_isometry(x_m: Real, y_m: Real, yaw_rad: Real) -> Isometry2 {
 /// Eq. (2): a beam in polar form `(L, β)` to the LiDAR's Cartesian frame, `x = L cos β`,
 /// `y = L sin β`.
 pub fn polar_to_lidar(range_m: Real, angle_rad: Real) -> Point2 {
-    let (s, c) = angle_rad.sin_cos();
-    Point2::new(range_m * c, range_m * s)
+    polar_to_lidar_sin_cos(range_m, angle_rad.sin_cos())
+}
+
+/// Eq. (2) with the beam angle given as its `(sin β, cos β)` (what [`Real::sin_cos`] returns),
+/// for callers that keep a table of beam directions: the same bits as [`polar_to_lidar`].
+#[inline]
+pub fn polar_to_lidar_sin_cos(range_m: Real, (sin, cos): (Real, Real)) -> Point2 {
+    Point2::new(range_m * cos, range_m * sin)
 }
 
 /// Eq. (3): a LiDAR-frame point to the robot frame, given the LiDAR pose `(x_s, y_s, φ)` on the

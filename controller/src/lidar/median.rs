@@ -15,14 +15,26 @@ pub fn covers_full_turn(beam_count: usize, angle_increment_rad: f64) -> bool {
     beam_count >= 2 && beam_count as f64 * angle_increment_rad >= TAU - 0.5 * angle_increment_rad
 }
 
-/// Reusable state of the improved median filter (one window buffer, no per-scan allocation once
-/// warm).
+/// Reusable state of the improved median filter (window and index buffers, no per-scan
+/// allocation once warm).
 #[derive(Debug, Clone, Default)]
 pub struct MedianFilter {
     window: Vec<f32>,
+    /// Indices of the valid beams of the last scan, ascending (the same before and after the
+    /// filter: a valid range is replaced only by a median of valid ranges).
+    valid: Vec<u32>,
 }
 
+/// Beams per validity block: the test is made branch-free over a block, then its set bits are
+/// visited.
+const BLOCK: usize = 64;
+
 impl MedianFilter {
+    /// Indices of the valid beams of the last scan given to [`MedianFilter::apply`], ascending.
+    pub fn valid_beams(&self) -> &[u32] {
+        &self.valid
+    }
+
     /// Eq. (5): writes the filtered ranges of `scan` into `out` (same length as the scan).
     ///
     /// With half-window `s`: a valid range that equals the minimum or the maximum of the valid
@@ -37,40 +49,75 @@ impl MedianFilter {
     /// Departure from the paper: Eq. (5) prints the conditions as `x_i > x_max or x_i ≤ x_min`,
     /// which can never hold for `x_i > x_max` since `x_i` is in its own window; we read it as
     /// "x_i is an extreme of its window", which is what the text describes.
+    ///
+    /// Work is O(beams) for the validity test plus O(valid · s): windows are gathered from the
+    /// list of valid beams, so no-return beams cost nothing further.
     pub fn apply(&mut self, scan: &ScanView<'_>, half_window: usize, out: &mut Vec<f32>) {
         let ranges = scan.ranges_m;
         let n = ranges.len();
         out.clear();
         out.extend_from_slice(ranges);
+        self.valid.clear();
+        for (b, block) in ranges.chunks(BLOCK).enumerate() {
+            let mut bits = 0u64;
+            for (k, &r) in block.iter().enumerate() {
+                bits |= (scan.is_valid_range(r) as u64) << k;
+            }
+            while bits != 0 {
+                self.valid.push((b * BLOCK) as u32 + bits.trailing_zeros());
+                bits &= bits - 1;
+            }
+        }
         if half_window == 0 || n == 0 {
             return;
         }
         let wrap = covers_full_turn(n, scan.angle_increment_rad);
-        for (i, &x) in ranges.iter().enumerate() {
-            if !scan.is_valid_range(x) {
-                continue;
+        let m = self.valid.len();
+        let s = half_window;
+        if wrap && 2 * s + 1 >= n {
+            // Every window is the whole scan.
+            for v in 0..m {
+                self.window.clear();
+                self.window
+                    .extend(self.valid.iter().map(|&j| ranges[j as usize]));
+                let i = self.valid[v] as usize;
+                out[i] = improved_median_value(ranges[i], &mut self.window);
             }
+            return;
+        }
+        for v in 0..m {
+            let i = self.valid[v] as usize;
             self.window.clear();
-            let mut push = |j: usize| {
-                let r = ranges[j];
-                if scan.is_valid_range(r) {
-                    self.window.push(r);
-                }
-            };
-            if wrap {
-                if 2 * half_window + 1 >= n {
-                    (0..n).for_each(&mut push);
+            self.window.push(ranges[i]);
+            // Backwards, then forwards, along the valid beams while within s beams of i (wrapping
+            // when the scan is a full turn; since 2s + 1 < n, no beam is both behind and ahead).
+            for t in 1..m.min(s + 1) {
+                let j = if wrap {
+                    self.valid[(v + m - t) % m] as usize
+                } else if t <= v {
+                    self.valid[v - t] as usize
                 } else {
-                    for k in 0..=2 * half_window {
-                        push((i + n + k - half_window) % n);
-                    }
+                    break;
+                };
+                if (i + n - j) % n > s {
+                    break;
                 }
-            } else {
-                let lo = i.saturating_sub(half_window);
-                let hi = (i + half_window).min(n - 1);
-                (lo..=hi).for_each(&mut push);
+                self.window.push(ranges[j]);
             }
-            out[i] = improved_median_value(x, &mut self.window);
+            for t in 1..m.min(s + 1) {
+                let j = if wrap {
+                    self.valid[(v + t) % m] as usize
+                } else if v + t < m {
+                    self.valid[v + t] as usize
+                } else {
+                    break;
+                };
+                if (j + n - i) % n > s {
+                    break;
+                }
+                self.window.push(ranges[j]);
+            }
+            out[i] = improved_median_value(ranges[i], &mut self.window);
         }
     }
 }
@@ -89,7 +136,19 @@ pub fn improved_median_value(x: f32, window: &mut [f32]) -> f32 {
         });
     if x == min || x == max {
         let mid = (window.len() - 1) / 2;
-        *window.select_nth_unstable_by(mid, f32::total_cmp).1
+        if window.len() <= 8 {
+            // Small windows (the default s = 2 gives 5): insertion sort beats the selection.
+            for a in 1..window.len() {
+                let mut b = a;
+                while b > 0 && window[b - 1].total_cmp(&window[b]).is_gt() {
+                    window.swap(b - 1, b);
+                    b -= 1;
+                }
+            }
+            window[mid]
+        } else {
+            *window.select_nth_unstable_by(mid, f32::total_cmp).1
+        }
     } else {
         x
     }
@@ -218,15 +277,21 @@ mod tests {
         fn equals_the_definition(
             ranges in proptest::collection::vec(
                 proptest::prop_oneof![0.0f32..12.0, proptest::strategy::Just(f32::NAN), proptest::strategy::Just(0.0f32)],
-                0..60,
+                0..200,
             ),
-            s in 0usize..5,
+            s in 0usize..7,
             full in proptest::bool::ANY,
         ) {
             let inc = if full && !ranges.is_empty() { TAU / ranges.len() as f64 } else { 0.001 };
             let got = run(&ranges, inc, s);
             let want = reference(&ranges, inc, s);
             proptest::prop_assert_eq!(got.len(), want.len());
+            let mut f = MedianFilter::default();
+            f.apply(&view(&ranges, inc), s, &mut Vec::new());
+            let valid: Vec<u32> = (0..ranges.len() as u32)
+                .filter(|&i| view(&ranges, inc).is_valid_range(ranges[i as usize]))
+                .collect();
+            proptest::prop_assert_eq!(f.valid_beams(), &valid[..]);
             for (a, b) in got.iter().zip(&want) {
                 proptest::prop_assert!(a == b || (a.is_nan() && b.is_nan()), "{got:?} vs {want:?}");
             }

@@ -11,7 +11,7 @@ use crate::config::{Config, ConfigError, Validate};
 use crate::geometry::convex_hull::graham_scan_into;
 use crate::geometry::{danger_circle, rotating_calipers_diameter};
 use crate::lidar::ScanView;
-use crate::lidar::frames::{lidar_to_robot, polar_to_lidar};
+use crate::lidar::frames::{lidar_to_robot, polar_to_lidar_sin_cos};
 use crate::lidar::median::MedianFilter;
 use crate::math::{Isometry2, Point2, Real};
 use crate::planner::histogram::inflate;
@@ -137,6 +137,7 @@ pub struct LidarPipeline {
     config_error: Option<ConfigError>,
     mount: Isometry2,
     median: MedianFilter,
+    beam_dirs: BeamDirections,
     dpc: DensityPeaks,
     roi: Vec<Point2>,
     roi_beams: Vec<u32>,
@@ -148,6 +149,43 @@ pub struct LidarPipeline {
     histogram: PolarHistogram,
     planner: Planner,
     outcome: LidarOutcome,
+}
+
+/// `sin_cos` of each beam's angle `angle_min + i·increment`, computed on first use and kept while
+/// the scan geometry (first angle, increment, beam count) stays the same: bit for bit what
+/// [`polar_to_lidar`](crate::lidar::frames::polar_to_lidar) computes, without a `sin_cos` per point per scan.
+#[derive(Debug, Clone, Default)]
+struct BeamDirections {
+    /// (angle_min bits, increment bits, beams) the table is for.
+    key: (u64, u64, usize),
+    /// (sin, cos); NaN sin = not computed yet.
+    table: Vec<(f64, f64)>,
+}
+
+impl BeamDirections {
+    /// Forgets the table if `scan`'s geometry differs from the one it was made for.
+    fn prepare(&mut self, scan: &ScanView<'_>) {
+        let key = (
+            scan.angle_min_rad.to_bits(),
+            scan.angle_increment_rad.to_bits(),
+            scan.ranges_m.len(),
+        );
+        if key != self.key || self.table.len() != key.2 {
+            self.key = key;
+            self.table.clear();
+            self.table.resize(key.2, (f64::NAN, f64::NAN));
+        }
+    }
+
+    /// (sin, cos) of beam `i`'s angle (after [`BeamDirections::prepare`] with the same scan).
+    #[inline]
+    fn sin_cos(&mut self, scan: &ScanView<'_>, i: usize) -> (f64, f64) {
+        let e = &mut self.table[i];
+        if e.0.is_nan() {
+            *e = (scan.angle_min_rad + i as f64 * scan.angle_increment_rad).sin_cos();
+        }
+        *e
+    }
 }
 
 /// Checks a scan's fields (see [`ScanError`]).
@@ -214,6 +252,7 @@ impl LidarPipeline {
             config_error: config.validate("").err(),
             mount: config.lidar.mount(),
             median: MedianFilter::default(),
+            beam_dirs: BeamDirections::default(),
             dpc: DensityPeaks::default(),
             roi: Vec::new(),
             roi_beams: Vec::new(),
@@ -287,12 +326,15 @@ impl LidarPipeline {
         self.roi.clear();
         self.roi_beams.clear();
         let roi_m = cfg.cluster.roi_radius_m;
-        for (i, &r) in out.filtered_ranges_m.iter().enumerate() {
-            if !scan.is_valid_range(r) {
-                continue;
-            }
-            let angle = scan.angle_min_rad + i as f64 * scan.angle_increment_rad;
-            let p = lidar_to_robot(&self.mount, &polar_to_lidar(r as f64, angle));
+        // The filter keeps valid beams valid and invalid ones invalid, so its list of valid
+        // beams is the list of points.
+        self.beam_dirs.prepare(scan);
+        for &beam in self.median.valid_beams() {
+            let i = beam as usize;
+            let r = out.filtered_ranges_m[i];
+            let dir = self.beam_dirs.sin_cos(scan, i);
+            // Eq. (2) with the beam's cached sin/cos, then Eq. (3).
+            let p = lidar_to_robot(&self.mount, &polar_to_lidar_sin_cos(r as f64, dir));
             out.points.push(p);
             out.point_beams.push(i as u32);
             if r as f64 <= roi_m {
@@ -536,6 +578,40 @@ mod tests {
         let mut q = LidarPipeline::new(&bad);
         let e = q.process(&good, &req).unwrap_err();
         assert!(e.to_string().contains("planner.sector_deg"), "{e}");
+    }
+
+    /// The cached beam directions give the points `polar_to_lidar` gives, also when the scan
+    /// geometry changes from scan to scan.
+    #[test]
+    fn points_equal_eq2_and_eq3_per_beam_across_geometries() {
+        use crate::lidar::frames::polar_to_lidar;
+        let mut p = LidarPipeline::new(&Config::default());
+        let mount = Config::default().lidar.mount();
+        for (beams, heading) in [(3200, 0.0), (3200, 0.4), (1000, 0.4), (3200, 0.0)] {
+            let scan = scan_circles(
+                Point2::origin(),
+                heading,
+                &six_tubes(),
+                beams,
+                0.003,
+                0.01,
+                5,
+            );
+            let mut shifted = scan.clone();
+            shifted.angle_min_rad += heading;
+            for s in [&scan, &shifted] {
+                let v = s.view();
+                let out = p.process(&v, &PlannerRequest::default()).unwrap();
+                assert!(!out.points.is_empty());
+                for (pt, &b) in out.points.iter().zip(&out.point_beams) {
+                    let angle = v.angle_min_rad + b as f64 * v.angle_increment_rad;
+                    let r = out.filtered_ranges_m[b as usize] as f64;
+                    assert_eq!(*pt, lidar_to_robot(&mount, &polar_to_lidar(r, angle)));
+                }
+                let n_valid = v.ranges_m.iter().filter(|&&r| v.is_valid_range(r)).count();
+                assert_eq!(out.points.len(), n_valid);
+            }
+        }
     }
 
     #[test]
