@@ -141,13 +141,7 @@ pub fn raw_to_ros(
     range_max_m: f32,
     scan: &mut Scan,
 ) {
-    let n = raw_m.len();
-    let inc = TAU / n as f64;
-    scan.stamp_us = stamp_us;
-    scan.angle_increment_rad = inc;
-    scan.angle_min_rad = PI - (n as f64 - 1.0) * inc;
-    scan.range_min_m = range_min_m;
-    scan.range_max_m = range_max_m;
+    ros_header(raw_m.len(), stamp_us, range_min_m, range_max_m, scan);
     scan.ranges_m.clear();
     scan.intensities.clear();
     for &r in raw_m.iter().rev() {
@@ -156,6 +150,16 @@ pub fn raw_to_ros(
         scan.intensities
             .push(if valid { VALID_INTENSITY } else { 0.0 });
     }
+}
+
+/// The scalar fields of [`raw_to_ros`]'s scan for `n` raw samples.
+fn ros_header(n: usize, stamp_us: i64, range_min_m: f32, range_max_m: f32, scan: &mut Scan) {
+    let inc = TAU / n as f64;
+    scan.stamp_us = stamp_us;
+    scan.angle_increment_rad = inc;
+    scan.angle_min_rad = PI - (n as f64 - 1.0) * inc;
+    scan.range_min_m = range_min_m;
+    scan.range_max_m = range_max_m;
 }
 
 /// The LiDAR sensor: settings, a noise stream and reusable buffers.
@@ -176,6 +180,9 @@ pub struct Lidar {
     truth_m: Vec<f64>,
     /// Raw sample as the device reports it (m; 0 = no return).
     raw_m: Vec<f32>,
+    /// Raw samples that hit something this turn (each once, in no particular order): only they
+    /// draw noise and can be returns.
+    hits: Vec<u32>,
 }
 
 impl Lidar {
@@ -195,6 +202,7 @@ impl Lidar {
                 .collect(),
             truth_m: vec![f64::INFINITY; n],
             raw_m: vec![0.0; n],
+            hits: Vec::with_capacity(n),
         })
     }
 
@@ -229,6 +237,7 @@ impl Lidar {
         let max_m = self.params.range_max_m;
         let (hs, hc) = sensor.heading_rad.sin_cos();
         self.truth_m.fill(f64::INFINITY);
+        self.hits.clear();
         for o in &world.obstacles {
             let (dx, dy) = (o.center[0] - origin[0], o.center[1] - origin[1]);
             let d = dx.hypot(dy);
@@ -257,20 +266,23 @@ impl Lidar {
                 if let Some(t) = o.cast_ray(origin, dir, max_m)
                     && t < self.truth_m[i]
                 {
+                    if self.truth_m[i] == f64::INFINITY {
+                        self.hits.push(i as u32);
+                    }
                     self.truth_m[i] = t;
                 }
             }
         }
         let p = &self.params;
-        // Noise counters: two per sample (dropout, range), 2^18 samples per turn.
+        // Noise counters: two per sample (dropout, range), 2^18 samples per turn. A sample that
+        // hit nothing is a no-return whatever its noise, so only hits draw.
         let base = self.turn << 19;
         self.turn += 1;
         let drop_below = (p.dropout_prob * 2f64.powi(64)).min(u64::MAX as f64) as u64;
-        for (i, (&t, raw)) in self.truth_m.iter().zip(&mut self.raw_m).enumerate() {
-            *raw = 0.0;
-            if !t.is_finite() {
-                continue;
-            }
+        self.raw_m.fill(0.0);
+        for &i in &self.hits {
+            let i = i as usize;
+            let t = self.truth_m[i];
             let c = base | (i as u64) << 1;
             if p.dropout_prob >= 1.0 || self.rng.bits(c) < drop_below {
                 continue;
@@ -282,16 +294,28 @@ impl Lidar {
             };
             if measured >= p.range_min_m && measured <= p.range_max_m {
                 // Dense capsules carry whole millimetres.
-                *raw = ((measured * 1000.0).round() / 1000.0) as f32;
+                self.raw_m[i] = ((measured * 1000.0).round() / 1000.0) as f32;
             }
         }
-        raw_to_ros(
-            &self.raw_m,
+        // raw_to_ros, visiting only the hits: every other sample is a no-return.
+        ros_header(
+            n,
             stamp_us,
             p.range_min_m as f32,
             p.range_max_m as f32,
             scan,
         );
+        scan.ranges_m.clear();
+        scan.ranges_m.resize(n, f32::INFINITY);
+        scan.intensities.clear();
+        scan.intensities.resize(n, 0.0);
+        for &i in &self.hits {
+            let r = self.raw_m[i as usize];
+            if r > 0.0 && r.is_finite() {
+                scan.ranges_m[n - 1 - i as usize] = r;
+                scan.intensities[n - 1 - i as usize] = VALID_INTENSITY;
+            }
+        }
     }
 }
 
@@ -488,5 +512,106 @@ mod tests {
             )
             .is_err()
         );
+    }
+
+    /// The oracle: every beam cast against every obstacle (no broad phase), every sample drawing
+    /// its noise, then [`raw_to_ros`] over the whole raw turn; what `scan` did before its
+    /// shortcuts.
+    fn scan_brute_force(l: &mut Lidar, world: &World, robot: Pose2, stamp_us: i64) -> Scan {
+        let n = l.params.beams_per_turn as usize;
+        let sensor = l.sensor_pose(robot);
+        let origin = [sensor.x_m, sensor.y_m];
+        let (hs, hc) = sensor.heading_rad.sin_cos();
+        let p = l.params.clone();
+        let base = l.turn << 19;
+        l.turn += 1;
+        let drop_below = (p.dropout_prob * 2f64.powi(64)).min(u64::MAX as f64) as u64;
+        let mut raw = vec![0.0f32; n];
+        for (i, raw) in raw.iter_mut().enumerate() {
+            let [dc, ds] = l.dirs[i];
+            let dir = [hc * dc - hs * ds, hs * dc + hc * ds];
+            let t = world
+                .obstacles
+                .iter()
+                .filter_map(|o| o.cast_ray(origin, dir, p.range_max_m))
+                .fold(f64::INFINITY, f64::min);
+            if !t.is_finite() {
+                continue;
+            }
+            let c = base | (i as u64) << 1;
+            if p.dropout_prob >= 1.0 || l.rng.bits(c) < drop_below {
+                continue;
+            }
+            let measured = if p.range_sigma_m > 0.0 {
+                t + l.rng.gaussian(c | 1) * p.range_sigma_m
+            } else {
+                t
+            };
+            if measured >= p.range_min_m && measured <= p.range_max_m {
+                *raw = ((measured * 1000.0).round() / 1000.0) as f32;
+            }
+        }
+        let mut s = Scan::default();
+        raw_to_ros(
+            &raw,
+            stamp_us,
+            p.range_min_m as f32,
+            p.range_max_m as f32,
+            &mut s,
+        );
+        s
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// The broad phase and the hit list change nothing: same ranges, intensities and noise
+        /// as casting every beam against every shape, turn after turn.
+        #[test]
+        fn scan_equals_brute_force(
+            tubes in proptest::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.05..1.5f64), 0..12),
+            boxes in proptest::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.1..3.0f64, 0.1..2.0f64), 0..4),
+            pose in (-2.0..2.0f64, -2.0..2.0f64, -7.0..7.0f64),
+            beams in proptest::prop_oneof![proptest::strategy::Just(3200u32), 8u32..700],
+            sigma in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.0..0.05f64],
+            dropout in proptest::prop_oneof![proptest::strategy::Just(0.0), proptest::strategy::Just(1.0), 0.0..0.3f64],
+            range_max in proptest::prop_oneof![proptest::strategy::Just(30.0), 1.0..6.0f64],
+            seed in 0u64..1000,
+        ) {
+            let mut obstacles: Vec<Obstacle> = tubes
+                .iter()
+                .map(|&(x, y, d)| Obstacle::cylinder(ObstacleKind::Obstacle, [x, y], d).unwrap())
+                .collect();
+            for &(x, y, w, h) in &boxes {
+                obstacles.push(
+                    Obstacle::polygon(
+                        ObstacleKind::Block,
+                        &[[x, y], [x + w, y], [x + w, y + h], [x, y + h * 0.5]],
+                    )
+                    .unwrap(),
+                );
+            }
+            let w = world(obstacles);
+            let params = LidarParams {
+                beams_per_turn: beams,
+                range_sigma_m: sigma,
+                dropout_prob: dropout,
+                range_max_m: range_max,
+                mount_yaw_rad: 0.3,
+                ..LidarParams::default()
+            };
+            let mut fast = Lidar::new(params.clone(), seed).unwrap();
+            let mut slow = Lidar::new(params, seed).unwrap();
+            let mut s = Scan::default();
+            for turn in 0..3i64 {
+                let robot = Pose2 {
+                    x_m: pose.0 + turn as f64 * 0.3,
+                    y_m: pose.1,
+                    heading_rad: pose.2 + turn as f64 * 0.2,
+                };
+                fast.scan(&w, robot, turn, &mut s);
+                let want = scan_brute_force(&mut slow, &w, robot, turn);
+                proptest::prop_assert_eq!(&s, &want);
+            }
+        }
     }
 }
