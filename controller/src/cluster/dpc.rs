@@ -30,8 +30,8 @@
 //! * δ: one more pass over the list gives each point its nearest earlier point within `r`
 //!   (lexicographic `(d, position)`, so ties go to the earliest); no farther point can be nearer.
 //!   Points with none (density peaks, mostly) retry on grids of radius `4r, 16r, ...`, accepting
-//!   only within the grid's radius, until it covers the whole set; with few of them left they
-//!   scan the earlier points directly.
+//!   only within the grid's radius, until it covers the whole set; when the earlier points of
+//!   those left are few in all (`SCAN_FACTOR`), they scan them directly.
 
 use super::ClusterConfig;
 use super::grid::{CellGrid, bounds, dist};
@@ -141,16 +141,21 @@ pub struct DensityPeaks {
     /// Nearest earlier point found so far per point: (distance, its position in the order).
     best: Vec<(Real, u32)>,
     pending: Vec<u32>,
+    /// The points in density order (for the direct scans).
+    ordered: Vec<Point2>,
     rho_counts: Vec<u32>,
     counts: Vec<usize>,
     renumber: Vec<Option<u32>>,
     /// The previous set's d_c: where the next radius search starts (only speed depends on it).
     dc_hint: Real,
+    /// Wider grids the last run built for δ (for tests of both δ paths).
+    tier_grids: usize,
 }
 
-/// With at most this many points left after the pair list, δ scans the earlier points directly
-/// instead of building wider grids.
-const FEW_PENDING: usize = 8;
+/// When the points left after the pair list have fewer earlier points in all than this many
+/// times the set's size, δ scans those earlier points directly instead of building wider grids
+/// (a grid build and its neighbourhoods cost about that much).
+const SCAN_FACTOR: usize = 16;
 
 impl DensityPeaks {
     /// The last result.
@@ -225,9 +230,17 @@ impl DensityPeaks {
         // nearest earlier point only within the grid's radius (then none farther out can be
         // nearer); the last grid's radius covers the whole set.
         let mut tier = radius * 4.0;
-        while pending.len() > FEW_PENDING && tier.is_finite() {
+        self.tier_grids = 0;
+        while pending
+            .iter()
+            .map(|&i| self.pos[i as usize] as usize)
+            .sum::<usize>()
+            > SCAN_FACTOR * n
+            && tier.is_finite()
+        {
             let last = tier >= extent;
             self.grid.build(points, bbox, tier);
+            self.tier_grids += 1;
             let (grid, pos, res) = (&self.grid, &self.pos, &mut self.result);
             pending.retain(|&i| {
                 let p = &points[i as usize];
@@ -254,13 +267,19 @@ impl DensityPeaks {
             }
             tier *= 4.0;
         }
-        // Whatever is left: scan the earlier points.
+        // Whatever is left: scan the earlier points (gathered in order once).
+        self.ordered.clear();
+        if !pending.is_empty() {
+            let res = &self.result;
+            self.ordered
+                .extend(res.order.iter().map(|&j| points[j as usize]));
+        }
         for &i in &pending {
             let p = &points[i as usize];
             let my = self.pos[i as usize] as usize;
             let mut best: Option<(Real, usize)> = None;
-            for (k, &j) in self.result.order[..my].iter().enumerate() {
-                let d = dist(p, &points[j as usize]);
+            for (k, q) in self.ordered[..my].iter().enumerate() {
+                let d = dist(p, q);
                 if best.is_none_or(|(bd, _)| d < bd) {
                     best = Some((d, k));
                 }
@@ -489,6 +508,40 @@ mod tests {
         let fast = dpc.run(&pts, &c).clone();
         assert_eq!(fast, dpc_brute_force(&pts, &c));
         assert!(fast.centres.len() >= 10);
+    }
+
+    /// Both ways to finish δ (wider grids, direct scan) are exercised and exact.
+    #[test]
+    fn delta_tiers_and_direct_scans_match_reference() {
+        let c = cfg(0, 0.3, 5);
+        let (mut with_tiers, mut without) = (0, 0);
+        for seed in 0..12u64 {
+            // Uniform scatter: many local density peaks far from denser points.
+            let mut rng = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+            let mut next = || {
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                (rng >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let n = 60 + 70 * seed as usize;
+            let pts: Vec<Point2> = (0..n)
+                .map(|_| Point2::new(next() * 8.0, next() * 3.0))
+                .collect();
+            // A small quantile leaves many points with no earlier one within the pair radius.
+            let c = ClusterConfig {
+                dc_quantile: if seed % 2 == 0 { 0.02 } else { 0.001 },
+                ..c.clone()
+            };
+            let mut dpc = DensityPeaks::default();
+            assert_eq!(dpc.run(&pts, &c), &dpc_brute_force(&pts, &c));
+            if dpc.tier_grids > 0 {
+                with_tiers += 1;
+            } else {
+                without += 1;
+            }
+        }
+        assert!(with_tiers > 0 && without > 0, "{with_tiers} {without}");
     }
 
     #[test]

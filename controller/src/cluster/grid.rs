@@ -108,52 +108,49 @@ impl CellGrid {
         }
     }
 
-    /// Cell of `p` (row-major; coordinates clamp into the grid, NaN goes to 0).
+    /// Cell of `p` (row-major; coordinates clamp into the grid, NaN goes to 0). `p − min` is
+    /// never negative for the points the grid was built on, so truncation is the floor.
     #[inline]
     fn cell_index(&self, p: &Point2) -> usize {
-        let col = (((p.x - self.min_x) * self.inv_cell).floor() as usize).min(self.cols - 1);
-        let row = (((p.y - self.min_y) * self.inv_cell).floor() as usize).min(self.rows - 1);
+        let col = (((p.x - self.min_x) * self.inv_cell) as usize).min(self.cols - 1);
+        let row = (((p.y - self.min_y) * self.inv_cell) as usize).min(self.rows - 1);
         row * self.cols + col
-    }
-
-    /// Calls `f(j)` for every point `j` of cell `c`'s chain, from `start`.
-    #[inline]
-    fn walk(&self, mut j: u32, f: &mut impl FnMut(u32) -> bool) -> bool {
-        while j != NONE {
-            if !f(j) {
-                return false;
-            }
-            j = self.next[j as usize];
-        }
-        true
     }
 
     /// Calls `f(i, j)` (`i ≠ j`) once for every unordered pair of points in the same or in
     /// adjacent cells (a superset of the pairs within the radius), point by point in index order
     /// of `i`, until `f` returns `false`. Returns `false` if stopped early.
+    #[inline]
     pub fn for_each_candidate_pair(&self, mut f: impl FnMut(u32, u32) -> bool) -> bool {
-        let cols = self.cols;
-        for i in 0..self.next.len() {
+        let (cols, rows) = (self.cols, self.rows);
+        let (head, next) = (&self.head[..], &self.next[..]);
+        for i in 0..next.len() {
             let c = self.cell_of[i] as usize;
             let (row, col) = (c / cols, c % cols);
-            let mut g = |j: u32| f(i as u32, j);
-            // Same cell: the points after i in its chain.
-            if !self.walk(self.next[i], &mut g) {
-                return false;
+            // Same cell (the points after i in its chain), then the four "forward" neighbours:
+            // east, and the three cells of the next row. Every pair of adjacent cells has exactly
+            // one of them forward of the other.
+            let mut starts = [NONE; 5];
+            starts[0] = next[i];
+            if col + 1 < cols {
+                starts[1] = head[c + 1];
             }
-            // The four "forward" neighbours: east, and the three cells of the next row. Every
-            // pair of adjacent cells has exactly one of them forward of the other.
-            if col + 1 < cols && !self.walk(self.head[c + 1], &mut g) {
-                return false;
-            }
-            if row + 1 < self.rows {
+            if row + 1 < rows {
                 let below = c + cols;
-                let lo = if col > 0 { below - 1 } else { below };
-                let hi = if col + 1 < cols { below + 1 } else { below };
-                for cell in lo..=hi {
-                    if !self.walk(self.head[cell], &mut g) {
+                if col > 0 {
+                    starts[2] = head[below - 1];
+                }
+                starts[3] = head[below];
+                if col + 1 < cols {
+                    starts[4] = head[below + 1];
+                }
+            }
+            for mut j in starts {
+                while j != NONE {
+                    if !f(i as u32, j) {
                         return false;
                     }
+                    j = next[j as usize];
                 }
             }
         }
@@ -168,10 +165,11 @@ impl CellGrid {
         let (c0, c1) = (col.saturating_sub(1), (col + 1).min(self.cols - 1));
         for r in row.saturating_sub(1)..=(row + 1).min(self.rows - 1) {
             for cell in r * self.cols + c0..=r * self.cols + c1 {
-                self.walk(self.head[cell], &mut |j| {
+                let mut j = self.head[cell];
+                while j != NONE {
                     f(j);
-                    true
-                });
+                    j = self.next[j as usize];
+                }
             }
         }
     }

@@ -23,11 +23,9 @@ pub struct MedianFilter {
     /// Indices of the valid beams of the last scan, ascending (the same before and after the
     /// filter: a valid range is replaced only by a median of valid ranges).
     valid: Vec<u32>,
+    /// 1 per valid beam, 0 otherwise ([`ScanView::is_valid_range`] written branch-free).
+    flags: Vec<u8>,
 }
-
-/// Beams per validity block: the test is made branch-free over a block, then its set bits are
-/// visited.
-const BLOCK: usize = 64;
 
 impl MedianFilter {
     /// Indices of the valid beams of the last scan given to [`MedianFilter::apply`], ascending.
@@ -58,13 +56,21 @@ impl MedianFilter {
         out.clear();
         out.extend_from_slice(ranges);
         self.valid.clear();
-        for (b, block) in ranges.chunks(BLOCK).enumerate() {
-            let mut bits = 0u64;
-            for (k, &r) in block.iter().enumerate() {
-                bits |= (scan.is_valid_range(r) as u64) << k;
-            }
+        // Branch-free validity per beam (vectorises), then whole words of 8 flags at a time: the
+        // many no-return beams of a sparse scan cost a fraction of an instruction each.
+        self.flags.clear();
+        let (lo, hi) = (scan.range_min_m, scan.range_max_m);
+        self.flags.extend(
+            ranges
+                .iter()
+                .map(|&r| ((r > 0.0) & (r >= lo) & (r <= hi) & (r < f32::INFINITY)) as u8),
+        );
+        for (w, word) in self.flags.chunks(8).enumerate() {
+            let mut bytes = [0u8; 8];
+            bytes[..word.len()].copy_from_slice(word);
+            let mut bits = u64::from_le_bytes(bytes);
             while bits != 0 {
-                self.valid.push((b * BLOCK) as u32 + bits.trailing_zeros());
+                self.valid.push((w * 8) as u32 + bits.trailing_zeros() / 8);
                 bits &= bits - 1;
             }
         }
@@ -276,7 +282,7 @@ mod tests {
         #[test]
         fn equals_the_definition(
             ranges in proptest::collection::vec(
-                proptest::prop_oneof![0.0f32..12.0, proptest::strategy::Just(f32::NAN), proptest::strategy::Just(0.0f32)],
+                proptest::prop_oneof![4 => 0.0f32..12.0, 1 => proptest::strategy::Just(f32::NAN), 1 => proptest::strategy::Just(0.0f32), 1 => proptest::strategy::Just(f32::INFINITY), 1 => proptest::strategy::Just(-1.0f32), 1 => proptest::strategy::Just(f32::NEG_INFINITY), 1 => proptest::strategy::Just(10.0f32), 1 => proptest::strategy::Just(0.1f32)],
                 0..200,
             ),
             s in 0usize..7,
