@@ -42,12 +42,43 @@ impl InflatedObstacle {
 
     /// Clearance along a ray `phi` (≥ 0) away from the bearing.
     fn clearance_at_offset(&self, phi: Real) -> Option<Real> {
-        let d = self.center.coords.norm();
-        let r = self.radius_m;
+        RayGeometry::of(self).clearance(phi)
+    }
+}
+
+/// What the ray clearance of one inflated obstacle depends on, computed once per obstacle (the
+/// histogram asks every sector).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct RayGeometry {
+    /// Bearing of the centre (rad).
+    bearing: Real,
+    /// Distance to the centre (m).
+    d: Real,
+    /// Inflated radius (m).
+    r: Real,
+    /// Half the angle the circle subtends, `asin(r / d)` (only used when `d > r`).
+    half_rad: Real,
+}
+
+impl RayGeometry {
+    fn of(o: &InflatedObstacle) -> Self {
+        let d = o.center.coords.norm();
+        let r = o.radius_m;
+        RayGeometry {
+            bearing: o.bearing(),
+            d,
+            r,
+            half_rad: if d <= r { 0.0 } else { (r / d).asin() },
+        }
+    }
+
+    /// Clearance along a ray `phi` (≥ 0) away from the bearing.
+    fn clearance(&self, phi: Real) -> Option<Real> {
+        let (d, r) = (self.d, self.r);
         if d <= r {
             return (phi <= FRAC_PI_2).then_some(0.0);
         }
-        if phi > (r / d).asin() {
+        if phi > self.half_rad {
             return None;
         }
         let s = d * phi.sin();
@@ -76,6 +107,8 @@ pub struct PolarHistogram {
     pub sectors: Vec<Sector>,
     /// Sector width (rad).
     pub width_rad: Real,
+    /// Per-obstacle ray geometry of the last build (scratch).
+    geometry: Vec<RayGeometry>,
 }
 
 /// Eq. (12): `H(i) = 1` if `l(i) ≤ T` and there is an obstacle in sector `i`, else 0.
@@ -93,13 +126,15 @@ impl PolarHistogram {
         let w = TAU / n as Real;
         self.width_rad = w;
         self.sectors.clear();
+        self.geometry.clear();
+        self.geometry.extend(obstacles.iter().map(RayGeometry::of));
         for i in 0..n {
             let center = wrap_angle_rad(i as Real * w);
             let mut best: Option<Real> = None;
-            for o in obstacles {
-                let off = wrap_angle_rad(o.bearing() - center).abs();
+            for g in &self.geometry {
+                let off = wrap_angle_rad(g.bearing - center).abs();
                 let phi = (off - 0.5 * w).max(0.0);
-                if let Some(l) = o.clearance_at_offset(phi) {
+                if let Some(l) = g.clearance(phi) {
                     best = Some(best.map_or(l, |b: Real| b.min(l)));
                 }
             }
