@@ -23,8 +23,8 @@
 //!   (starting at the previous set's d_c × 1.25, else an area estimate; ×4 / ÷4 steps, then
 //!   geometric bisection) finds an `r` with between `k+1` and `4(k+1)+2n` such pairs. Every pair
 //!   shorter than the rank-`k` distance is then in the list, so selecting rank `k` in it
-//!   (`select_nth_unstable`, O(list)) gives the exact d_c. Only the speed depends on the previous
-//!   set; the result does not.
+//!   (bucket counts, then `select_nth_unstable` in one bucket: O(list)) gives the exact d_c.
+//!   Only the speed depends on the previous set; the result does not.
 //! * ρ: every pair with `d < d_c ≤ r` is in the list: one pass over it.
 //! * Order: counting sort on ρ (ρ ≤ n − 1), which is stable, so ties stay by index.
 //! * δ: one more pass over the list gives each point its nearest earlier point within `r`
@@ -136,6 +136,8 @@ pub struct DensityPeaks {
     grid: CellGrid,
     /// Every pair within the collection radius (after the d_c selection, in no useful order).
     pairs: Vec<Pair>,
+    /// The distances of the bucket that holds d_c.
+    in_bucket: Vec<Real>,
     /// Position of each point in `result.order`.
     pos: Vec<u32>,
     /// Nearest earlier point found so far per point: (distance, its position in the order).
@@ -168,7 +170,7 @@ impl DensityPeaks {
         let n = points.len();
         let (bbox, extent) = bbox_and_extent(points);
         let radius = self.collect_pairs(points, cfg.dc_quantile, bbox, extent);
-        let dc = self.select_cutoff(points.len(), cfg.dc_quantile);
+        let dc = self.select_cutoff(points.len(), cfg.dc_quantile, radius);
         self.result.dc_m = dc;
         if dc > 0.0 {
             self.dc_hint = dc;
@@ -297,8 +299,8 @@ impl DensityPeaks {
     /// d_c alone (the exact quantile search of the module doc), for benchmarks and tools.
     pub fn cutoff_distance(&mut self, points: &[Point2], quantile: Real) -> Real {
         let (bbox, extent) = bbox_and_extent(points);
-        self.collect_pairs(points, quantile, bbox, extent);
-        self.select_cutoff(points.len(), quantile)
+        let radius = self.collect_pairs(points, quantile, bbox, extent);
+        self.select_cutoff(points.len(), quantile, radius)
     }
 
     /// Fills `pairs` with every pair within some radius `r` such that at least `k + 1` pairs
@@ -379,8 +381,12 @@ impl DensityPeaks {
         complete.then_some(self.pairs.len())
     }
 
-    /// The rank-k distance among the collected pairs (reorders them).
-    fn select_cutoff(&mut self, n: usize, q: Real) -> Real {
+    /// The rank-k distance among the collected pairs (all within `radius`).
+    ///
+    /// Exact selection in two passes: the distances are counted into [`BUCKETS`] buckets of
+    /// `[0, radius]` (bucket = `⌊d·B/radius⌋`, monotone in `d`), the bucket holding rank `k` is
+    /// found from the counts, and only its distances are gathered and selected.
+    fn select_cutoff(&mut self, n: usize, q: Real, radius: Real) -> Real {
         let total = n * n.saturating_sub(1) / 2;
         if total == 0 {
             return 0.0;
@@ -391,12 +397,29 @@ impl DensityPeaks {
             // answer the largest collected distance rather than panic.
             return self.pairs.iter().map(|p| p.0).fold(0.0, Real::max);
         }
-        self.pairs
-            .select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0))
+        let scale = BUCKETS as Real / radius;
+        let bucket = |d: Real| ((d * scale) as usize).min(BUCKETS - 1);
+        let mut counts = [0usize; BUCKETS];
+        for p in &self.pairs {
+            counts[bucket(p.0)] += 1;
+        }
+        let (mut b, mut below) = (0, 0);
+        while below + counts[b] <= k {
+            below += counts[b];
+            b += 1;
+        }
+        self.in_bucket.clear();
+        self.in_bucket
+            .extend(self.pairs.iter().map(|p| p.0).filter(|&d| bucket(d) == b));
+        *self
+            .in_bucket
+            .select_nth_unstable_by(k - below, Real::total_cmp)
             .1
-            .0
     }
 }
+
+/// Buckets of the d_c selection.
+const BUCKETS: usize = 128;
 
 /// [`density_order`] by counting sort (ρ ≤ n − 1): ρ descending, index ascending.
 fn density_order_counting(rho: &[u32], counts: &mut Vec<u32>, order: &mut Vec<u32>) {

@@ -97,28 +97,31 @@ impl MedianFilter {
             self.window.push(ranges[i]);
             // Backwards, then forwards, along the valid beams while within s beams of i (wrapping
             // when the scan is a full turn; since 2s + 1 < n, no beam is both behind and ahead).
+            // (No `%`: a division per neighbour costs more than the rest of the window.)
+            let ahead = |j: usize| if j >= i { j - i } else { j + n - i };
+            let behind = |j: usize| if i >= j { i - j } else { i + n - j };
             for t in 1..m.min(s + 1) {
-                let j = if wrap {
-                    self.valid[(v + m - t) % m] as usize
-                } else if t <= v {
+                let j = if t <= v {
                     self.valid[v - t] as usize
+                } else if wrap {
+                    self.valid[v + m - t] as usize
                 } else {
                     break;
                 };
-                if (i + n - j) % n > s {
+                if behind(j) > s {
                     break;
                 }
                 self.window.push(ranges[j]);
             }
             for t in 1..m.min(s + 1) {
-                let j = if wrap {
-                    self.valid[(v + t) % m] as usize
-                } else if v + t < m {
+                let j = if v + t < m {
                     self.valid[v + t] as usize
+                } else if wrap {
+                    self.valid[v + t - m] as usize
                 } else {
                     break;
                 };
-                if (j + n - i) % n > s {
+                if ahead(j) > s {
                     break;
                 }
                 self.window.push(ranges[j]);
@@ -135,11 +138,16 @@ pub fn improved_median_value(x: f32, window: &mut [f32]) -> f32 {
     if window.is_empty() {
         return x;
     }
-    let (min, max) = window
-        .iter()
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        });
+    // Plain comparisons: like `f32::min`/`max`, a NaN never becomes the extreme.
+    let (mut min, mut max) = (f32::INFINITY, f32::NEG_INFINITY);
+    for &v in window.iter() {
+        if v < min {
+            min = v;
+        }
+        if v > max {
+            max = v;
+        }
+    }
     if x == min || x == max {
         let mid = (window.len() - 1) / 2;
         if window.len() <= 8 {
