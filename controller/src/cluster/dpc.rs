@@ -157,7 +157,7 @@ pub struct DensityPeaks {
 /// When the points left after the pair list have fewer earlier points in all than this many
 /// times the set's size, δ scans those earlier points directly instead of building wider grids
 /// (a grid build and its neighbourhoods cost about that much).
-const SCAN_FACTOR: usize = 16;
+const SCAN_FACTOR: usize = 32;
 
 impl DensityPeaks {
     /// The last result.
