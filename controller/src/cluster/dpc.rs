@@ -20,8 +20,8 @@
 //! How it stays exact without the O(n²) matrix:
 //! * One pair list: a cell-list grid ([`CellGrid`], O(n) build, no sort) offers every pair in
 //!   the same or adjacent cells of side `≥ r`; those with `d ≤ r` are kept. A search on `r`
-//!   (starting at the previous set's d_c × 1.25, else an area estimate; ×4 / ÷4 steps, then
-//!   geometric bisection) finds an `r` with between `k+1` and `4(k+1)+2n` such pairs. Every pair
+//!   (starting at the previous set's d_c × 1.1, else an area estimate; growing by up to ×4 and
+//!   shrinking ÷4, then geometric bisection) finds an `r` with between `k+1` and `4(k+1)+2n` such pairs. Every pair
 //!   shorter than the rank-`k` distance is then in the list, so selecting rank `k` in it
 //!   (bucket counts, then `select_nth_unstable` in one bucket: O(list)) gives the exact d_c.
 //!   Only the speed depends on the previous set; the result does not.
@@ -157,7 +157,7 @@ pub struct DensityPeaks {
 /// When the points left after the pair list have fewer earlier points in all than this many
 /// times the set's size, δ scans those earlier points directly instead of building wider grids
 /// (a grid build and its neighbourhoods cost about that much).
-const SCAN_FACTOR: usize = 32;
+const SCAN_FACTOR: usize = 16;
 
 impl DensityPeaks {
     /// The last result.
@@ -325,7 +325,7 @@ impl DensityPeaks {
         let (x0, y0, x1, y1) = bbox;
         let area = (x1 - x0) * (y1 - y0);
         let mut r = if self.dc_hint > 0.0 && self.dc_hint < everything {
-            self.dc_hint * 1.25
+            self.dc_hint * HINT_MARGIN
         } else {
             (q * area / std::f64::consts::PI)
                 .sqrt()
@@ -333,18 +333,24 @@ impl DensityPeaks {
                 .max(extent * 1e-9)
         };
         let (mut lo, mut hi): (Option<Real>, Option<Real>) = (None, None);
+        // Growth after a probe with too few pairs: by the square root of the shortfall (pairs
+        // grow at least linearly with the radius), with a margin, between ×1.1 and ×4.
+        let mut grow = 4.0;
         for _ in 0..64 {
             if !(r > 0.0 && r < everything) {
                 break;
             }
             match self.pairs_within(points, bbox, r, cap) {
                 Some(c) if c >= need => return r,
-                Some(_) => lo = Some(r),
+                Some(c) => {
+                    lo = Some(r);
+                    grow = ((need as Real / c.max(1) as Real).sqrt() * 1.1).clamp(1.1, 4.0);
+                }
                 None => hi = Some(r),
             }
             let next = match (lo, hi) {
                 (Some(l), Some(h)) => (l * h).sqrt(),
-                (Some(l), None) => l * 4.0,
+                (Some(l), None) => l * grow,
                 (None, Some(h)) => h / 4.0,
                 (None, None) => everything,
             };
@@ -417,6 +423,9 @@ impl DensityPeaks {
             .1
     }
 }
+
+/// The radius search starts at the previous set's d_c times this.
+const HINT_MARGIN: Real = 1.1;
 
 /// Buckets of the d_c selection.
 const BUCKETS: usize = 128;
