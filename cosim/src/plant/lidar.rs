@@ -152,9 +152,6 @@ pub fn raw_to_ros(
     }
 }
 
-/// A beam that hit something this much (m) short of an obstacle's bounding circle skips it.
-const OCCLUSION_MARGIN_M: f64 = 1e-3;
-
 /// The scalar fields of [`raw_to_ros`]'s scan for `n` raw samples.
 fn ros_header(n: usize, stamp_us: i64, range_min_m: f32, range_max_m: f32, scan: &mut Scan) {
     let inc = TAU / n as f64;
@@ -168,8 +165,7 @@ fn ros_header(n: usize, stamp_us: i64, range_min_m: f32, range_max_m: f32, scan:
 /// The LiDAR sensor: settings, a noise stream and reusable buffers.
 ///
 /// Cheap by construction: each obstacle is cast against only the beams whose angle interval
-/// meets its bounding circle, nearest obstacles first, skipping beams already stopped short of
-/// it, beam directions come from a table made once, and noise is a
+/// meets its bounding circle, beam directions come from a table made once, and noise is a
 /// counter-based draw keyed by (turn, sample), taken only for samples that hit something (a
 /// sample that hits nothing is a no-return whatever its noise).
 #[derive(Debug, Clone)]
@@ -187,9 +183,6 @@ pub struct Lidar {
     /// Raw samples that hit something this turn (each once, in no particular order): only they
     /// draw noise and can be returns.
     hits: Vec<u32>,
-    /// (distance to the bounding circle, obstacle index) of the obstacles in range, nearest
-    /// first.
-    by_distance: Vec<(f64, u32)>,
 }
 
 impl Lidar {
@@ -210,7 +203,6 @@ impl Lidar {
             truth_m: vec![f64::INFINITY; n],
             raw_m: vec![0.0; n],
             hits: Vec::with_capacity(n),
-            by_distance: Vec::new(),
         })
     }
 
@@ -246,25 +238,12 @@ impl Lidar {
         let (hs, hc) = sensor.heading_rad.sin_cos();
         self.truth_m.fill(f64::INFINITY);
         self.hits.clear();
-        // Nearest bounding circles first: a beam that already hit something short of an
-        // obstacle's bounding circle cannot hit that obstacle nearer, so it skips the cast (the
-        // minimum over obstacles does not depend on their order).
-        self.by_distance.clear();
-        for (k, o) in world.obstacles.iter().enumerate() {
-            let (dx, dy) = (o.center[0] - origin[0], o.center[1] - origin[1]);
-            let near = dx.hypot(dy) - o.bounding_radius_m;
-            if near <= max_m {
-                self.by_distance.push((near, k as u32));
-            }
-        }
-        self.by_distance
-            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for &(near, k) in &self.by_distance {
-            let o = &world.obstacles[k as usize];
+        for o in &world.obstacles {
             let (dx, dy) = (o.center[0] - origin[0], o.center[1] - origin[1]);
             let d = dx.hypot(dy);
-            // parry2d casts in f32: keep a margin far above its rounding (µm at 30 m).
-            let occluded_below = near - OCCLUSION_MARGIN_M;
+            if d - o.bounding_radius_m > max_m {
+                continue;
+            }
             // Raw samples whose ray can meet the bounding circle: raw angle θ_raw with
             // world direction = heading + π − θ_raw.
             let (first, count) = if d <= o.bounding_radius_m {
@@ -282,9 +261,6 @@ impl Lidar {
             };
             for k in 0..count {
                 let i = (first + k) % n;
-                if self.truth_m[i] < occluded_below {
-                    continue;
-                }
                 let [dc, ds] = self.dirs[i];
                 let dir = [hc * dc - hs * ds, hs * dc + hc * ds];
                 if let Some(t) = o.cast_ray(origin, dir, max_m)
