@@ -70,7 +70,7 @@ impl CellGrid {
         // The margin covers the rounding of `(x − min) / cell`: two points within `radius` then
         // never land two cells apart.
         let mut cell = radius * (1.0 + 1e-9) + 8.0 * Real::EPSILON * magnitude;
-        if !(cell > 0.0) {
+        if cell.is_nan() || cell <= 0.0 {
             cell = 1.0;
         }
         let (w, h) = (x1 - x0, y1 - y0);
