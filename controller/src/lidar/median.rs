@@ -98,33 +98,25 @@ impl MedianFilter {
             // Backwards, then forwards, along the valid beams while within s beams of i (wrapping
             // when the scan is a full turn; since 2s + 1 < n, no beam is both behind and ahead).
             // (No `%`: a division per neighbour costs more than the rest of the window.)
-            let ahead = |j: usize| if j >= i { j - i } else { j + n - i };
-            let behind = |j: usize| if i >= j { i - j } else { i + n - j };
-            for t in 1..m.min(s + 1) {
-                let j = if t <= v {
-                    self.valid[v - t] as usize
-                } else if wrap {
-                    self.valid[v + m - t] as usize
-                } else {
-                    break;
-                };
-                if behind(j) > s {
-                    break;
+            for ahead in [false, true] {
+                for t in 1..m.min(s + 1) {
+                    // Position t steps behind / ahead of v in the valid list, and its beam's
+                    // distance in beams from i.
+                    let pos = match (ahead, wrap) {
+                        (false, _) if t <= v => v - t,
+                        (false, true) => v + m - t,
+                        (true, _) if v + t < m => v + t,
+                        (true, true) => v + t - m,
+                        _ => break,
+                    };
+                    let j = self.valid[pos] as usize;
+                    let (from, to) = if ahead { (i, j) } else { (j, i) };
+                    let gap = if to >= from { to - from } else { to + n - from };
+                    if gap > s {
+                        break;
+                    }
+                    self.window.push(ranges[j]);
                 }
-                self.window.push(ranges[j]);
-            }
-            for t in 1..m.min(s + 1) {
-                let j = if v + t < m {
-                    self.valid[v + t] as usize
-                } else if wrap {
-                    self.valid[v + t - m] as usize
-                } else {
-                    break;
-                };
-                if ahead(j) > s {
-                    break;
-                }
-                self.window.push(ranges[j]);
             }
             out[i] = improved_median_value(ranges[i], &mut self.window);
         }

@@ -227,6 +227,27 @@ impl Lidar {
         &self.truth_m
     }
 
+    /// What the device reports for a sample whose true distance is `t` (finite): 0 for a
+    /// dropout or a noisy range outside the limits, else the range with Gaussian noise, in whole
+    /// millimetres. `c` is the sample's (even) noise counter.
+    fn measure(&self, t: f64, c: u64, drop_below: u64) -> f32 {
+        let p = &self.params;
+        if p.dropout_prob >= 1.0 || self.rng.bits(c) < drop_below {
+            return 0.0;
+        }
+        let measured = if p.range_sigma_m > 0.0 {
+            t + self.rng.gaussian(c | 1) * p.range_sigma_m
+        } else {
+            t
+        };
+        if measured >= p.range_min_m && measured <= p.range_max_m {
+            // Dense capsules carry whole millimetres.
+            ((measured * 1000.0).round() / 1000.0) as f32
+        } else {
+            0.0
+        }
+    }
+
     /// Takes one turn from a robot at `robot` in `world` and writes the published scan into
     /// `scan` (buffers reused).
     pub fn scan(&mut self, world: &World, robot: Pose2, stamp_us: i64, scan: &mut Scan) {
@@ -282,20 +303,7 @@ impl Lidar {
         self.raw_m.fill(0.0);
         for &i in &self.hits {
             let i = i as usize;
-            let t = self.truth_m[i];
-            let c = base | (i as u64) << 1;
-            if p.dropout_prob >= 1.0 || self.rng.bits(c) < drop_below {
-                continue;
-            }
-            let measured = if p.range_sigma_m > 0.0 {
-                t + self.rng.gaussian(c | 1) * p.range_sigma_m
-            } else {
-                t
-            };
-            if measured >= p.range_min_m && measured <= p.range_max_m {
-                // Dense capsules carry whole millimetres.
-                self.raw_m[i] = ((measured * 1000.0).round() / 1000.0) as f32;
-            }
+            self.raw_m[i] = self.measure(self.truth_m[i], base | (i as u64) << 1, drop_below);
         }
         // raw_to_ros, visiting only the hits: every other sample is a no-return.
         ros_header(
@@ -538,18 +546,7 @@ mod tests {
             if !t.is_finite() {
                 continue;
             }
-            let c = base | (i as u64) << 1;
-            if p.dropout_prob >= 1.0 || l.rng.bits(c) < drop_below {
-                continue;
-            }
-            let measured = if p.range_sigma_m > 0.0 {
-                t + l.rng.gaussian(c | 1) * p.range_sigma_m
-            } else {
-                t
-            };
-            if measured >= p.range_min_m && measured <= p.range_max_m {
-                *raw = ((measured * 1000.0).round() / 1000.0) as f32;
-            }
+            *raw = l.measure(t, base | (i as u64) << 1, drop_below);
         }
         let mut s = Scan::default();
         raw_to_ros(
