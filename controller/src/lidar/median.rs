@@ -25,6 +25,11 @@ pub struct MedianFilter {
     valid: Vec<u32>,
     /// 1 per valid beam, 0 otherwise ([`ScanView::is_valid_range`] written branch-free).
     flags: Vec<u8>,
+    /// Beam index of each window candidate: the valid beams, plus (full turns) the ones near
+    /// each end shifted by ∓n.
+    ext_beam: Vec<i64>,
+    /// Unfiltered range of each entry of `ext_beam`.
+    ext_range: Vec<f32>,
 }
 
 impl MedianFilter {
@@ -48,8 +53,9 @@ impl MedianFilter {
     /// which can never hold for `x_i > x_max` since `x_i` is in its own window; we read it as
     /// "x_i is an extreme of its window", which is what the text describes.
     ///
-    /// Work is O(beams) for the validity test plus O(valid · s): windows are gathered from the
-    /// list of valid beams, so no-return beams cost nothing further.
+    /// Work is O(beams) for the validity test plus O(valid · s): each window is a contiguous run
+    /// of the list of valid beams (two pointers), so no-return beams cost nothing further and a
+    /// window is copied only when its centre is an extreme.
     pub fn apply(&mut self, scan: &ScanView<'_>, half_window: usize, out: &mut Vec<f32>) {
         let ranges = scan.ranges_m;
         let n = ranges.len();
@@ -91,35 +97,60 @@ impl MedianFilter {
             }
             return;
         }
-        for v in 0..m {
-            let i = self.valid[v] as usize;
-            self.window.clear();
-            self.window.push(ranges[i]);
-            // Backwards, then forwards, along the valid beams while within s beams of i (wrapping
-            // when the scan is a full turn; since 2s + 1 < n, no beam is both behind and ahead).
-            // (No `%`: a division per neighbour costs more than the rest of the window.)
-            for ahead in [false, true] {
-                for t in 1..m.min(s + 1) {
-                    // Position t steps behind / ahead of v in the valid list, and its beam's
-                    // distance in beams from i.
-                    let pos = match (ahead, wrap) {
-                        (false, _) if t <= v => v - t,
-                        (false, true) => v + m - t,
-                        (true, _) if v + t < m => v + t,
-                        (true, true) => v + t - m,
-                        _ => break,
-                    };
-                    let j = self.valid[pos] as usize;
-                    let (from, to) = if ahead { (i, j) } else { (j, i) };
-                    let gap = if to >= from { to - from } else { to + n - from };
-                    if gap > s {
-                        break;
-                    }
-                    self.window.push(ranges[j]);
+        // The valid beams as (beam index, range) in one list, extended on both ends by the
+        // valid beams within `s` of the other end, shifted by ∓n, when the scan wraps (since
+        // 2s + 1 < n, no beam is in a window twice). Each window is then a contiguous run of the
+        // list, found by two pointers that only move forwards.
+        self.ext_beam.clear();
+        self.ext_range.clear();
+        let (n_i, s_i) = (n as i64, s as i64);
+        if wrap {
+            for &j in &self.valid {
+                if j as i64 >= n_i - s_i {
+                    self.ext_beam.push(j as i64 - n_i);
+                    self.ext_range.push(ranges[j as usize]);
                 }
             }
-            out[i] = improved_median_value(ranges[i], &mut self.window);
         }
+        let pre = self.ext_beam.len();
+        for &j in &self.valid {
+            self.ext_beam.push(j as i64);
+            self.ext_range.push(ranges[j as usize]);
+        }
+        if wrap {
+            for &j in &self.valid {
+                if (j as i64) >= s_i {
+                    break;
+                }
+                self.ext_beam.push(j as i64 + n_i);
+                self.ext_range.push(ranges[j as usize]);
+            }
+        }
+        let len = self.ext_beam.len();
+        let (mut lo, mut hi) = (0usize, 0usize);
+        for v in 0..m {
+            let i = self.valid[v] as i64;
+            while self.ext_beam[lo] < i - s_i {
+                lo += 1;
+            }
+            while hi < len && self.ext_beam[hi] <= i + s_i {
+                hi += 1;
+            }
+            let x = self.ext_range[pre + v];
+            out[i as usize] = improved_median_of(x, &self.ext_range[lo..hi], &mut self.window);
+        }
+    }
+}
+
+/// [`improved_median_value`] of a window that stays untouched; `scratch` receives a copy to
+/// sort only when `x` is an extreme.
+fn improved_median_of(x: f32, window: &[f32], scratch: &mut Vec<f32>) -> f32 {
+    if is_extreme(x, window) {
+        scratch.clear();
+        scratch.extend_from_slice(window);
+        lower_median(scratch)
+    } else {
+        x
     }
 }
 
@@ -127,12 +158,18 @@ impl MedianFilter {
 /// window's lower median. `window` holds the valid ranges of the window (including `x`); it is
 /// reordered in place (a selection, not a full sort, and only when `x` is an extreme).
 pub fn improved_median_value(x: f32, window: &mut [f32]) -> f32 {
-    if window.is_empty() {
-        return x;
+    if !window.is_empty() && is_extreme(x, window) {
+        lower_median(window)
+    } else {
+        x
     }
+}
+
+/// True when `x` equals the minimum or the maximum of `window`.
+fn is_extreme(x: f32, window: &[f32]) -> bool {
     // Plain comparisons: like `f32::min`/`max`, a NaN never becomes the extreme.
     let (mut min, mut max) = (f32::INFINITY, f32::NEG_INFINITY);
-    for &v in window.iter() {
+    for &v in window {
         if v < min {
             min = v;
         }
@@ -140,23 +177,25 @@ pub fn improved_median_value(x: f32, window: &mut [f32]) -> f32 {
             max = v;
         }
     }
-    if x == min || x == max {
-        let mid = (window.len() - 1) / 2;
-        if window.len() <= 8 {
-            // Small windows (the default s = 2 gives 5): insertion sort beats the selection.
-            for a in 1..window.len() {
-                let mut b = a;
-                while b > 0 && window[b - 1].total_cmp(&window[b]).is_gt() {
-                    window.swap(b - 1, b);
-                    b -= 1;
-                }
+    x == min || x == max
+}
+
+/// Element `(k−1)/2` of the `k` values of `window` sorted by `total_cmp` (reorders `window`;
+/// `k ≥ 1`).
+fn lower_median(window: &mut [f32]) -> f32 {
+    let mid = (window.len() - 1) / 2;
+    if window.len() <= 8 {
+        // Small windows (the default s = 2 gives 5): insertion sort beats the selection.
+        for a in 1..window.len() {
+            let mut b = a;
+            while b > 0 && window[b - 1].total_cmp(&window[b]).is_gt() {
+                window.swap(b - 1, b);
+                b -= 1;
             }
-            window[mid]
-        } else {
-            *window.select_nth_unstable_by(mid, f32::total_cmp).1
         }
+        window[mid]
     } else {
-        x
+        *window.select_nth_unstable_by(mid, f32::total_cmp).1
     }
 }
 
@@ -301,6 +340,29 @@ mod tests {
             for (a, b) in got.iter().zip(&want) {
                 proptest::prop_assert!(a == b || (a.is_nan() && b.is_nan()), "{got:?} vs {want:?}");
             }
+        }
+    }
+
+    proptest::proptest! {
+        /// Sparse scans like a LiDAR's (runs of returns among many no-returns, also across the
+        /// wrap seam): the two-pointer windows equal the definition.
+        #[test]
+        fn sparse_scans_equal_the_definition(
+            runs in proptest::collection::vec((0usize..400, 1usize..12, 0.5f32..3.0), 0..8),
+            n in 20usize..400,
+            s in 1usize..5,
+            full in proptest::bool::ANY,
+        ) {
+            let mut ranges = vec![f32::INFINITY; n];
+            for (k, &(start, len, r)) in runs.iter().enumerate() {
+                for t in 0..len {
+                    ranges[(start + t) % n] = r + 0.01 * ((t * 7 + k) % 5) as f32;
+                }
+            }
+            let inc = if full { TAU / n as f64 } else { 0.001 };
+            let got = run(&ranges, inc, s);
+            let want = reference(&ranges, inc, s);
+            proptest::prop_assert_eq!(got, want);
         }
     }
 
