@@ -23,8 +23,6 @@ pub struct MedianFilter {
     /// Indices of the valid beams of the last scan, ascending (the same before and after the
     /// filter: a valid range is replaced only by a median of valid ranges).
     valid: Vec<u32>,
-    /// 1 per valid beam, 0 otherwise ([`ScanView::is_valid_range`] written branch-free).
-    flags: Vec<u8>,
     /// Beam index of each window candidate: the valid beams, plus (full turns) the ones near
     /// each end shifted by ∓n.
     ext_beam: Vec<i64>,
@@ -62,21 +60,18 @@ impl MedianFilter {
         out.clear();
         out.extend_from_slice(ranges);
         self.valid.clear();
-        // Branch-free validity per beam (vectorises), then whole words of 8 flags at a time: the
-        // many no-return beams of a sparse scan cost a fraction of an instruction each.
-        self.flags.clear();
+        // Branch-free validity of 32 beams at a time into one word of bits (vectorises), then
+        // one step per set bit: the many no-return beams of a sparse scan cost a fraction of an
+        // instruction each.
         let (lo, hi) = (scan.range_min_m, scan.range_max_m);
-        self.flags.extend(
-            ranges
-                .iter()
-                .map(|&r| ((r > 0.0) & (r >= lo) & (r <= hi) & (r < f32::INFINITY)) as u8),
-        );
-        for (w, word) in self.flags.chunks(8).enumerate() {
-            let mut bytes = [0u8; 8];
-            bytes[..word.len()].copy_from_slice(word);
-            let mut bits = u64::from_le_bytes(bytes);
+        let valid_at = |r: f32| (r > 0.0) & (r >= lo) & (r <= hi) & (r < f32::INFINITY);
+        for (w, word) in ranges.chunks(32).enumerate() {
+            let mut bits = 0u32;
+            for (k, &r) in word.iter().enumerate() {
+                bits |= (valid_at(r) as u32) << k;
+            }
             while bits != 0 {
-                self.valid.push((w * 8) as u32 + bits.trailing_zeros() / 8);
+                self.valid.push((w * 32) as u32 + bits.trailing_zeros());
                 bits &= bits - 1;
             }
         }
