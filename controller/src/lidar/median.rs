@@ -60,21 +60,32 @@ impl MedianFilter {
         out.clear();
         out.extend_from_slice(ranges);
         self.valid.clear();
-        // Branch-free validity of 32 beams at a time into one word of bits (vectorises), then
-        // one step per set bit: the many no-return beams of a sparse scan cost a fraction of an
-        // instruction each.
+        // Branch-free validity of 32 beams at a time (vectorises), packed into one word of bits,
+        // then one step per set bit: the many no-return beams of a sparse scan cost a fraction of
+        // an instruction each.
         let (lo, hi) = (scan.range_min_m, scan.range_max_m);
         let valid_at = |r: f32| (r > 0.0) & (r >= lo) & (r <= hi) & (r < f32::INFINITY);
-        for (w, word) in ranges.chunks(32).enumerate() {
+        let mut words = ranges.chunks_exact(32);
+        let mut base = 0u32;
+        for word in words.by_ref() {
+            let mut flags = [0u8; 32];
+            for (f, &r) in flags.iter_mut().zip(word) {
+                *f = valid_at(r) as u8;
+            }
             let mut bits = 0u32;
-            for (k, &r) in word.iter().enumerate() {
-                bits |= (valid_at(r) as u32) << k;
+            for (k, eight) in flags.chunks_exact(8).enumerate() {
+                // Eight 0/1 bytes to eight bits: byte j lands on bit 56 + j of the product.
+                let b = u64::from_le_bytes(eight.try_into().unwrap_or_default());
+                bits |= ((b.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32) << (8 * k);
             }
-            while bits != 0 {
-                self.valid.push((w * 32) as u32 + bits.trailing_zeros());
-                bits &= bits - 1;
-            }
+            push_set_bits(&mut self.valid, base, bits);
+            base += 32;
         }
+        let mut bits = 0u32;
+        for (k, &r) in words.remainder().iter().enumerate() {
+            bits |= (valid_at(r) as u32) << k;
+        }
+        push_set_bits(&mut self.valid, base, bits);
         if half_window == 0 || n == 0 {
             return;
         }
@@ -137,15 +148,36 @@ impl MedianFilter {
     }
 }
 
-/// [`improved_median_value`] of a window that stays untouched; `scratch` receives a copy to
-/// sort only when `x` is an extreme.
+/// [`improved_median_value`] of a window of *valid* ranges (positive and finite, so `f32::min`
+/// and `max` order them exactly as `total_cmp` does) that stays untouched; windows of up to 5
+/// values take their lower median from a min/max network, larger ones are copied into `scratch`
+/// and sorted.
 fn improved_median_of(x: f32, window: &[f32], scratch: &mut Vec<f32>) -> f32 {
-    if is_extreme(x, window) {
-        scratch.clear();
-        scratch.extend_from_slice(window);
-        lower_median(scratch)
-    } else {
-        x
+    if !is_extreme(x, window) {
+        return x;
+    }
+    let m3 = |a: f32, b: f32, c: f32| a.min(b).max(a.max(b).min(c));
+    match *window {
+        [a] => a,
+        [a, b] => a.min(b),
+        [a, b, c] => m3(a, b, c),
+        // Second smallest of four: the smaller of the larger pair minimum and the smaller pair
+        // maximum.
+        [a, b, c, d] => a.min(b).max(c.min(d)).min(a.max(b).min(c.max(d))),
+        [a, b, c, d, e] => m3(e, a.min(b).max(c.min(d)), a.max(b).min(c.max(d))),
+        _ => {
+            scratch.clear();
+            scratch.extend_from_slice(window);
+            lower_median(scratch)
+        }
+    }
+}
+
+/// Appends `base + k` for each set bit `k` of `bits`, ascending.
+fn push_set_bits(out: &mut Vec<u32>, base: u32, mut bits: u32) {
+    while bits != 0 {
+        out.push(base + bits.trailing_zeros());
+        bits &= bits - 1;
     }
 }
 
