@@ -3,6 +3,13 @@
 use super::turn;
 use crate::math::{Point2, Real};
 
+/// An integer whose order is `f64::total_cmp`'s (the same transform `total_cmp` applies on
+/// every comparison, done once).
+fn total_order_key(x: Real) -> i64 {
+    let bits = x.to_bits() as i64;
+    bits ^ (((bits >> 63) as u64) >> 1) as i64
+}
+
 /// Convex hull of `points` by Graham's scan (Table 1): strictly convex, counter-clockwise,
 /// starting at the lowest point (leftmost among the lowest, as the paper says).
 ///
@@ -26,7 +33,7 @@ pub fn graham_scan(points: &[Point2]) -> Vec<Point2> {
 /// path.
 pub fn graham_scan_into(
     points: &[Point2],
-    scratch: &mut Vec<(Real, Real, Point2)>,
+    scratch: &mut Vec<(i64, i64, Point2)>,
     out: &mut Vec<Point2>,
 ) {
     out.clear();
@@ -41,13 +48,17 @@ pub fn graham_scan_into(
     for p in points {
         if *p != pivot {
             let (dx, dy) = (p.x - pivot.x, p.y - pivot.y);
-            scratch.push((dy.atan2(dx), dx * dx + dy * dy, *p));
+            scratch.push((total_order_key(dy.atan2(dx)), total_order_key(dx * dx + dy * dy), *p));
         }
     }
-    scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    // The integer keys order every pair exactly as `total_cmp` on the angle, then on the
+    // distance, would: the same comparisons, so the same permutation, for less work.
+    scratch.sort_unstable_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
     out.push(pivot);
     for k in 0..scratch.len() {
-        // Same polar angle: keep only the farthest (the last of its run).
+        // Same polar angle: keep only the farthest (the last of its run). Equal keys are equal
+        // bits, which for these angles is `==`: an angle is never NaN (finite points) nor −0
+        // (dy ≥ +0 since the pivot is the lowest point).
         if k + 1 < scratch.len() && scratch[k + 1].0 == scratch[k].0 {
             continue;
         }
@@ -160,6 +171,28 @@ mod tests {
                 .collect()),
         ]
         .prop_map(|v| v.into_iter().map(|(x, y)| p(x, y)).collect())
+    }
+
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            prop::num::f64::ANY,
+            Just(0.0),
+            Just(-0.0),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(f64::NAN),
+            Just(-f64::NAN),
+            -4.0..4.0f64,
+        ]
+    }
+
+    proptest! {
+        /// The sort keys compare exactly as `total_cmp` does, so the angle sort makes the same
+        /// comparisons and the same permutation as sorting by `total_cmp` directly.
+        #[test]
+        fn total_order_key_orders_as_total_cmp(a in any_f64(), b in any_f64()) {
+            prop_assert_eq!(total_order_key(a).cmp(&total_order_key(b)), a.total_cmp(&b));
+        }
     }
 
     proptest! {

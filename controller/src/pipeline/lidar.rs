@@ -13,7 +13,7 @@ use crate::geometry::{danger_circle, rotating_calipers_diameter};
 use crate::lidar::ScanView;
 use crate::lidar::frames::{lidar_to_robot, polar_to_lidar_sin_cos};
 use crate::lidar::median::MedianFilter;
-use crate::math::{Isometry2, Point2, Real};
+use crate::math::{Isometry2, Point2};
 use crate::planner::histogram::inflate;
 use crate::planner::{InflatedObstacle, Planner, PolarHistogram, Sector};
 use std::f64::consts::TAU;
@@ -141,7 +141,7 @@ pub struct LidarPipeline {
     dpc: DensityPeaks,
     roi: Vec<Point2>,
     roi_beams: Vec<u32>,
-    hull_scratch: Vec<(Real, Real, Point2)>,
+    hull_scratch: Vec<(i64, i64, Point2)>,
     member_points: Vec<Point2>,
     inflated: Vec<InflatedObstacle>,
     /// Obstacle records not used by the current scan, kept with their buffers for reuse.
