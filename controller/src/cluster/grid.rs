@@ -51,6 +51,8 @@ pub struct CellGrid {
     next: Vec<u32>,
     /// Cell of each point.
     cell_of: Vec<u32>,
+    /// Row of each point's cell (kept so the pair loops need no division by `cols`).
+    row_of: Vec<u32>,
 }
 
 impl CellGrid {
@@ -100,21 +102,25 @@ impl CellGrid {
         self.cell_of.clear();
         // Inserting in reverse keeps each chain in ascending point order.
         self.cell_of.resize(points.len(), 0);
+        self.row_of.clear();
+        self.row_of.resize(points.len(), 0);
         for (i, p) in points.iter().enumerate().rev() {
-            let c = self.cell_index(p);
+            let (row, col) = self.cell_row_col(p);
+            let c = row * self.cols + col;
             self.cell_of[i] = c as u32;
+            self.row_of[i] = row as u32;
             self.next[i] = self.head[c];
             self.head[c] = i as u32;
         }
     }
 
-    /// Cell of `p` (row-major; coordinates clamp into the grid, NaN goes to 0). `p − min` is
+    /// Row and column of `p`'s cell (coordinates clamp into the grid, NaN goes to 0). `p − min` is
     /// never negative for the points the grid was built on, so truncation is the floor.
     #[inline]
-    fn cell_index(&self, p: &Point2) -> usize {
+    fn cell_row_col(&self, p: &Point2) -> (usize, usize) {
         let col = (((p.x - self.min_x) * self.inv_cell) as usize).min(self.cols - 1);
         let row = (((p.y - self.min_y) * self.inv_cell) as usize).min(self.rows - 1);
-        row * self.cols + col
+        (row, col)
     }
 
     /// Calls `f(i, j)` (`i ≠ j`) once for every unordered pair of points in the same or in
@@ -125,8 +131,8 @@ impl CellGrid {
         let (cols, rows) = (self.cols, self.rows);
         let (head, next) = (&self.head[..], &self.next[..]);
         for i in 0..next.len() {
-            let c = self.cell_of[i] as usize;
-            let (row, col) = (c / cols, c % cols);
+            let (c, row) = (self.cell_of[i] as usize, self.row_of[i] as usize);
+            let col = c - row * cols;
             // Same cell (the points after i in its chain), then the four "forward" neighbours:
             // east, and the three cells of the next row. Every pair of adjacent cells has exactly
             // one of them forward of the other.
@@ -160,8 +166,8 @@ impl CellGrid {
     /// Calls `f(j)` for every point `j` in the 3×3 cells around point `i`'s cell (including `i`
     /// itself).
     pub fn for_each_near(&self, i: u32, mut f: impl FnMut(u32)) {
-        let c = self.cell_of[i as usize] as usize;
-        let (row, col) = (c / self.cols, c % self.cols);
+        let (c, row) = (self.cell_of[i as usize] as usize, self.row_of[i as usize] as usize);
+        let col = c - row * self.cols;
         let (c0, c1) = (col.saturating_sub(1), (col + 1).min(self.cols - 1));
         for r in row.saturating_sub(1)..=(row + 1).min(self.rows - 1) {
             for cell in r * self.cols + c0..=r * self.cols + c1 {

@@ -280,8 +280,13 @@ impl Lidar {
                     ((hi - lo + 1) as usize).min(n),
                 )
             };
-            for k in 0..count {
-                let i = (first + k) % n;
+            // The samples first, first + 1, ... wrapping at n (no `%`: a division per sample
+            // costs more than the rest of the loop's bookkeeping).
+            let mut i = first;
+            for _ in 0..count {
+                if i == n {
+                    i = 0;
+                }
                 let [dc, ds] = self.dirs[i];
                 let dir = [hc * dc - hs * ds, hs * dc + hc * ds];
                 if let Some(t) = o.cast_ray(origin, dir, max_m)
@@ -292,6 +297,7 @@ impl Lidar {
                     }
                     self.truth_m[i] = t;
                 }
+                i += 1;
             }
         }
         let p = &self.params;
