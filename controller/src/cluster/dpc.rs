@@ -34,7 +34,7 @@
 //!   those left are few in all (`SCAN_FACTOR`), they scan them directly.
 
 use super::ClusterConfig;
-use super::grid::{CellGrid, bounds, dist};
+use super::grid::{CellGrid, bounds, dist, dist_sq};
 use crate::math::{Point2, Real};
 
 /// The clustering of one point set (all vectors indexed by point index unless stated).
@@ -377,10 +377,22 @@ impl DensityPeaks {
         self.pairs.clear();
         self.grid.build(points, bbox, r);
         let pairs = &mut self.pairs;
+        // Most candidates are farther than r: reject them on the squared distance, without the
+        // square root. `sq > r2_above` implies `√sq > r` (correctly rounded √, and r2_above is at
+        // least (r·(1 + 2⁻⁵²))² while r² is a normal number), so exactly the same pairs pass.
+        let r2 = r * r;
+        let r2_above = if r2.is_normal() {
+            r2 * (1.0 + 1e-14)
+        } else {
+            Real::INFINITY
+        };
         let complete = self.grid.for_each_candidate_pair(|i, j| {
-            let d = dist(&points[i as usize], &points[j as usize]);
-            if d <= r {
-                pairs.push((d, i.min(j), i.max(j)));
+            let sq = dist_sq(&points[i as usize], &points[j as usize]);
+            if sq <= r2_above {
+                let d = sq.sqrt(); // = dist(points[i], points[j])
+                if d <= r {
+                    pairs.push((d, i.min(j), i.max(j)));
+                }
             }
             pairs.len() <= cap
         });

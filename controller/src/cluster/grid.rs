@@ -12,9 +12,15 @@ use crate::math::{Point2, Real};
 /// The distance every clustering stage uses: `sqrt(dx² + dy²)` (symmetric bit for bit).
 #[inline]
 pub fn dist(a: &Point2, b: &Point2) -> Real {
+    dist_sq(a, b).sqrt()
+}
+
+/// Squared distance, computed exactly as inside [`dist`].
+#[inline]
+pub fn dist_sq(a: &Point2, b: &Point2) -> Real {
     let dx = a.x - b.x;
     let dy = a.y - b.y;
-    (dx * dx + dy * dy).sqrt()
+    dx * dx + dy * dy
 }
 
 /// Bounding box `(min_x, min_y, max_x, max_y)` of finite points; zeros for an empty set.
