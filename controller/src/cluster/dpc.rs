@@ -71,6 +71,47 @@ pub fn density_order(rho: &[u32], order: &mut Vec<u32>) {
     order.sort_unstable_by_key(|&i| (std::cmp::Reverse(rho[i as usize]), i));
 }
 
+/// The first of the points `qs` nearest to `p` and its distance: the first `k` whose
+/// `dist(p, qs[k])` is the smallest, as a scan keeping the first strict minimum finds it.
+///
+/// Without a square root per point: the smallest squared distance is found first (correctly
+/// rounded `√` is monotone, so its root is the smallest distance `d*`), then the first point
+/// whose distance is `d*`, taking roots only of squared distances within a relative 1e-14 of
+/// the smallest (any square with root `d*` is within (1 + 2⁻⁵³)⁴ of it). A NaN distance (only
+/// from non-finite points) falls back to the plain scan.
+fn nearest_first(p: &Point2, qs: &[Point2]) -> Option<(Real, usize)> {
+    let (mut min_sq, mut nan) = (Real::INFINITY, false);
+    for q in qs {
+        let sq = dist_sq(p, q);
+        nan |= sq.is_nan();
+        if sq < min_sq {
+            min_sq = sq;
+        }
+    }
+    if nan {
+        let mut best: Option<(Real, usize)> = None;
+        for (k, q) in qs.iter().enumerate() {
+            let d = dist(p, q);
+            if best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, k));
+            }
+        }
+        return best;
+    }
+    let d_min = min_sq.sqrt();
+    let bound = if min_sq.is_normal() {
+        min_sq * (1.0 + 1e-14)
+    } else {
+        Real::INFINITY
+    };
+    qs.iter()
+        .position(|q| {
+            let sq = dist_sq(p, q);
+            sq <= bound && sq.sqrt() == d_min
+        })
+        .map(|k| (d_min, k))
+}
+
 /// Centres, label propagation and the `min_points` filter, on a result whose `rho`, `delta_m`,
 /// `order` and `parent` are filled in. `counts` and `renumber` are scratch.
 pub fn assign_labels(
@@ -279,14 +320,7 @@ impl DensityPeaks {
         for &i in &pending {
             let p = &points[i as usize];
             let my = self.pos[i as usize] as usize;
-            let mut best: Option<(Real, usize)> = None;
-            for (k, q) in self.ordered[..my].iter().enumerate() {
-                let d = dist(p, q);
-                if best.is_none_or(|(bd, _)| d < bd) {
-                    best = Some((d, k));
-                }
-            }
-            if let Some((d, k)) = best {
+            if let Some((d, k)) = nearest_first(p, &self.ordered[..my]) {
                 self.result.delta_m[i as usize] = d;
                 self.result.parent[i as usize] = Some(self.result.order[k]);
             }
@@ -676,6 +710,43 @@ mod tests {
             ),
         ]
         .prop_map(|v| v.into_iter().map(|(x, y)| Point2::new(x, y)).collect())
+    }
+
+    /// The scan `nearest_first` replaces: first strict minimum of `dist`.
+    fn nearest_first_scan(p: &Point2, qs: &[Point2]) -> Option<(Real, usize)> {
+        let mut best: Option<(Real, usize)> = None;
+        for (k, q) in qs.iter().enumerate() {
+            let d = dist(p, q);
+            if best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, k));
+            }
+        }
+        best
+    }
+
+    proptest! {
+        /// Same point and same distance bits as the scan, with many exact and near ties (a
+        /// lattice, points an ulp apart) and huge or tiny coordinates.
+        #[test]
+        fn nearest_first_equals_the_scan(
+            pts in prop::collection::vec((-4i32..4, -4i32..4, 0u8..4), 0..60),
+            px in -4i32..4,
+            py in -4i32..4,
+            scale in prop_oneof![Just(1.0f64), Just(0.1), Just(1e-160), Just(1e160), Just(3e307)],
+        ) {
+            let nudge = |v: f64, k: u8| match k {
+                1 => f64::from_bits(v.to_bits() + 1),
+                2 => v * (1.0 + f64::EPSILON),
+                _ => v,
+            };
+            let qs: Vec<Point2> = pts
+                .iter()
+                .map(|&(x, y, k)| Point2::new(nudge(x as f64 * scale, k), y as f64 * scale))
+                .collect();
+            let p = Point2::new(px as f64 * scale, py as f64 * scale);
+            let (a, b) = (nearest_first(&p, &qs), nearest_first_scan(&p, &qs));
+            prop_assert_eq!(a.map(|(d, k)| (d.to_bits(), k)), b.map(|(d, k)| (d.to_bits(), k)));
+        }
     }
 
     proptest! {
