@@ -172,7 +172,10 @@ impl CellGrid {
     /// Calls `f(j)` for every point `j` in the 3×3 cells around point `i`'s cell (including `i`
     /// itself).
     pub fn for_each_near(&self, i: u32, mut f: impl FnMut(u32)) {
-        let (c, row) = (self.cell_of[i as usize] as usize, self.row_of[i as usize] as usize);
+        let (c, row) = (
+            self.cell_of[i as usize] as usize,
+            self.row_of[i as usize] as usize,
+        );
         let col = c - row * self.cols;
         let (c0, c1) = (col.saturating_sub(1), (col + 1).min(self.cols - 1));
         for r in row.saturating_sub(1)..=(row + 1).min(self.rows - 1) {

@@ -48,12 +48,16 @@ pub fn graham_scan_into(
     for p in points {
         if *p != pivot {
             let (dx, dy) = (p.x - pivot.x, p.y - pivot.y);
-            scratch.push((total_order_key(dy.atan2(dx)), total_order_key(dx * dx + dy * dy), *p));
+            scratch.push((
+                total_order_key(dy.atan2(dx)),
+                total_order_key(dx * dx + dy * dy),
+                *p,
+            ));
         }
     }
     // The integer keys order every pair exactly as `total_cmp` on the angle, then on the
     // distance, would: the same comparisons, so the same permutation, for less work.
-    scratch.sort_unstable_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    scratch.sort_unstable_by_key(|a| (a.0, a.1));
     out.push(pivot);
     for k in 0..scratch.len() {
         // Same polar angle: keep only the farthest (the last of its run). Equal keys are equal
