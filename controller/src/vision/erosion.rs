@@ -63,6 +63,22 @@ pub fn erode_diamond(
     dst: &mut Vec<u8>,
     scratch: &mut ErosionScratch,
 ) -> u64 {
+    erode_diamond_with(cross_step, mask, w, h, r, dst, scratch)
+}
+
+/// A cross step: `(cur, next, words, h, pad)`.
+type CrossStep = fn(&[u64], &mut [u64], usize, usize, u64);
+
+/// [`erode_diamond`] with the given build of the cross step.
+fn erode_diamond_with(
+    cross_step: CrossStep,
+    mask: &[u8],
+    w: usize,
+    h: usize,
+    r: u32,
+    dst: &mut Vec<u8>,
+    scratch: &mut ErosionScratch,
+) -> u64 {
     let n = w * h;
     if mask.len() < n || n == 0 {
         dst.clear();
@@ -125,7 +141,16 @@ fn pack(mask: &[u8], w: usize, h: usize, stride: usize, pad: u64, plane: &mut [u
 
 /// One erosion by the 3×3 cross: a data bit stays set iff it and its four neighbours are set
 /// (the all-ones frame around the data supplies the outside). Bits past the width are set again.
+/// Compiled for the baseline and for AVX2 (four words per instruction), dispatched at run time.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
 fn cross_step(cur: &[u64], next: &mut [u64], words: usize, h: usize, pad: u64) {
+    cross_step_portable(cur, next, words, h, pad)
+}
+
+/// The body of [`cross_step`], inlined into each of its versions; called directly it is the
+/// baseline build (the tests run both).
+#[inline(always)]
+fn cross_step_portable(cur: &[u64], next: &mut [u64], words: usize, h: usize, pad: u64) {
     let stride = words + 2;
     for y in 1..=h {
         let up = &cur[(y - 1) * stride + 1..][..words];
@@ -261,10 +286,14 @@ mod tests {
                 seed += 1;
                 let m = random_mask(w, h, density, seed);
                 for r in [0u32, 1, 2, 3, 6, 9] {
-                    let count = erode_diamond(&m, w, h, r, &mut d, &mut s);
                     let want = naive(&m, w, h, i64::from(r));
-                    assert_eq!(d, want, "{w}x{h} density {density} r={r}");
-                    assert_eq!(count, want.iter().map(|&v| u64::from(v)).sum::<u64>());
+                    // The dispatched build (AVX2 on AVX2 CPUs) and the baseline build.
+                    let builds: [CrossStep; 2] = [cross_step, cross_step_portable];
+                    for step in builds {
+                        let count = erode_diamond_with(step, &m, w, h, r, &mut d, &mut s);
+                        assert_eq!(d, want, "{w}x{h} density {density} r={r}");
+                        assert_eq!(count, want.iter().map(|&v| u64::from(v)).sum::<u64>());
+                    }
                 }
             }
         }

@@ -80,7 +80,22 @@ pub fn hue_plane(frame: &FrameView, out: &mut Vec<u8>) -> Result<(), FrameError>
 /// Hue codes of row `y` of a frame that passed [`FrameView::validate`], into `dst`
 /// (`width` bytes). A row outside the frame or a short `dst` leaves `dst` (or its tail) untouched
 /// rather than reading out of bounds.
+///
+/// Compiled twice, for the x86-64 baseline (SSE2) and for AVX2, and dispatched at run time
+/// ([`multiversion`]): with SSSE3's byte shuffles and 8-lane `f32` division the compiler
+/// deinterleaves 3-byte pixels in registers, which SSE2 cannot (half the baseline's ~16
+/// instructions per pixel go to picking the channels apart). The arithmetic is the same
+/// integer and IEEE `f32` operations in both versions (Rust never fuses a multiply and an add
+/// on its own), so the codes are bit-identical on every CPU.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
 pub fn hue_row(frame: &FrameView, y: usize, dst: &mut [u8]) {
+    hue_row_portable(frame, y, dst)
+}
+
+/// The body of [`hue_row`], inlined into each of its versions; called directly it is the
+/// baseline build (the tests check both against the reference).
+#[inline(always)]
+fn hue_row_portable(frame: &FrameView, y: usize, dst: &mut [u8]) {
     let w = frame.width as usize;
     let bpp = frame.format.bytes_per_pixel();
     let start = y.saturating_mul(frame.stride_bytes);
@@ -184,10 +199,7 @@ impl ChromaCount {
         while p0 < len {
             let m = (len - p0).min(BLOCK);
             let (a, b, c) = (&row[p0..p0 + m], &row[p0 + 1..p0 + m + 1], &row[p0 + 2..]);
-            for (((f, &a), &b), &c) in flags[..m].iter_mut().zip(a).zip(b).zip(c) {
-                let chroma = a.max(b).max(c) - a.min(b).min(c);
-                *f = u8::from(chroma >= min_chroma);
-            }
+            chroma_flags(a, b, c, min_chroma, &mut flags[..m]);
             while next < p0 + m {
                 self.chromatic += u64::from(flags[next - p0]);
                 self.sampled += 1;
@@ -195,6 +207,22 @@ impl ChromaCount {
             }
             p0 += m;
         }
+    }
+}
+
+/// `flags[p] = (max − min of a[p], b[p], c[p]) ≥ min_chroma` over the shortest of the slices;
+/// baseline and AVX2 versions, dispatched at run time.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn chroma_flags(a: &[u8], b: &[u8], c: &[u8], min_chroma: u8, flags: &mut [u8]) {
+    chroma_flags_portable(a, b, c, min_chroma, flags)
+}
+
+/// The body of [`chroma_flags`] (see [`hue_row_portable`]).
+#[inline(always)]
+fn chroma_flags_portable(a: &[u8], b: &[u8], c: &[u8], min_chroma: u8, flags: &mut [u8]) {
+    for (((f, &a), &b), &c) in flags.iter_mut().zip(a).zip(b).zip(c) {
+        let chroma = a.max(b).max(c) - a.min(b).min(c);
+        *f = u8::from(chroma >= min_chroma);
     }
 }
 
@@ -255,6 +283,10 @@ mod tests {
                 data: &rgb,
             };
             hue_row(&frame, 0, &mut out);
+            // The baseline build of the same code (the dispatched one is AVX2 on AVX2 CPUs).
+            let mut portable = vec![0u8; 65536];
+            hue_row_portable(&frame, 0, &mut portable);
+            assert_eq!(out, portable, "r = {r}");
             for (i, &code) in out.iter().enumerate() {
                 let (g, b) = ((i >> 8) as u8, i as u8);
                 assert_eq!(code, code_by_integer_division(r, g, b), "{r},{g},{b}");
@@ -277,6 +309,36 @@ mod tests {
             (3, 250, 251),
         ] {
             assert_eq!(hue_code_of_rgb(r, g, b), code_by_integer_division(r, g, b));
+        }
+    }
+
+    /// Both builds of the chroma flags equal the definition on every byte triple class.
+    #[test]
+    fn chroma_flags_builds_agree_with_the_definition() {
+        let mut state = 0x1234_5678_u32;
+        let mut bytes = |n: usize| -> Vec<u8> {
+            (0..n)
+                .map(|_| {
+                    state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    (state >> 24) as u8
+                })
+                .collect()
+        };
+        for n in [0usize, 1, 15, 16, 17, 31, 33, 512, 1001] {
+            let (a, b, c) = (bytes(n), bytes(n), bytes(n));
+            for min_chroma in [0u8, 1, 24, 200, 255] {
+                let want: Vec<u8> = (0..n)
+                    .map(|i| {
+                        let (x, y, z) = (a[i], b[i], c[i]);
+                        u8::from(x.max(y).max(z) - x.min(y).min(z) >= min_chroma)
+                    })
+                    .collect();
+                let (mut f1, mut f2) = (vec![9u8; n], vec![9u8; n]);
+                chroma_flags(&a, &b, &c, min_chroma, &mut f1);
+                chroma_flags_portable(&a, &b, &c, min_chroma, &mut f2);
+                assert_eq!(f1, want, "n = {n}, min = {min_chroma}");
+                assert_eq!(f2, want, "n = {n}, min = {min_chroma}");
+            }
         }
     }
 

@@ -306,9 +306,29 @@ fn mean_core<S: RowSource, K: FnMut(&[u8])>(
 
 /// The `u16` fast path of [`mean_core`] (`win <= U16_MAX_WIN`): running column sums over
 /// `win` rows (border rows replicated), the row padded by replication, `win` shifted adds, one
-/// multiply-high division. Every loop runs on whole `u16` slices so the compiler vectorises it.
+/// multiply-high division. Every loop runs on whole `u16` slices so the compiler vectorises it;
+/// compiled for the baseline and for AVX2 (16 lanes of `u16`), dispatched at run time, with the
+/// same integer results (see [`super::hue::hue_row`]).
 #[allow(clippy::too_many_arguments)]
+#[multiversion::multiversion(targets("x86_64+avx2"))]
 fn mean_core_u16<S: RowSource, K: FnMut(&[u8])>(
+    src: &mut S,
+    w: usize,
+    h: usize,
+    win: usize,
+    div: DivU16,
+    dst: &mut [u8],
+    scratch: &mut MeanScratch,
+    sink: &mut K,
+) {
+    mean_core_u16_portable(src, w, h, win, div, dst, scratch, sink)
+}
+
+/// The body of [`mean_core_u16`], inlined into each of its versions; called directly it is the
+/// baseline build (the tests run both).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn mean_core_u16_portable<S: RowSource, K: FnMut(&[u8])>(
     src: &mut S,
     w: usize,
     h: usize,
@@ -358,7 +378,9 @@ fn mean_core_u16<S: RowSource, K: FnMut(&[u8])>(
 }
 
 /// One output row of the 3×3 mean from its column sums: `c[x − 1] + c[x] + c[x + 1]`
-/// (replicated at the ends) divided in the same loop, no padded copy.
+/// (replicated at the ends) divided in the same loop, no padded copy. Inlined into each
+/// version of [`mean_core_u16`].
+#[inline(always)]
 fn mean_row_3(col: &[u16], out: &mut [u8]) {
     let div = DivU16::AREA_9;
     let w = col.len();
@@ -475,6 +497,25 @@ mod tests {
             let src: Vec<u8> = (0..w * h).map(|i| ((i * 37 + i / 3) % 256) as u8).collect();
             mean_filter(&src, w, h, win, &mut dst, &mut scratch);
             assert_eq!(dst, naive(&src, w, h, win), "{w}x{h} win {win}");
+            // The baseline build of the u16 path (the dispatched one is AVX2 on AVX2 CPUs).
+            if let Some(div) = (win <= U16_MAX_WIN)
+                .then(|| DivU16::new((win * win) as u32))
+                .flatten()
+            {
+                let mut out = vec![0u8; w * h];
+                let mut full = Full { src: &src, w };
+                mean_core_u16_portable(
+                    &mut full,
+                    w,
+                    h,
+                    win,
+                    div,
+                    &mut out,
+                    &mut scratch,
+                    &mut |_| {},
+                );
+                assert_eq!(out, dst, "baseline u16 build {w}x{h} win {win}");
+            }
             let (mut filled, mut dst2) = (Vec::new(), Vec::new());
             let mut rows_out = Vec::new();
             mean_filter_streaming(

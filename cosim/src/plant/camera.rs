@@ -759,11 +759,7 @@ impl Band {
                 let out = &mut out[at..at + len];
                 match ctx.noise {
                     NoiseTable::None => {}
-                    NoiseTable::Signed(t) => {
-                        for (b, &n) in out.iter_mut().zip(&t[off..off + len]) {
-                            *b = (((*b ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80;
-                        }
-                    }
+                    NoiseTable::Signed(t) => add_signed_noise(out, &t[off..off + len]),
                     NoiseTable::Split(pos, neg) => {
                         let (pos, neg) = (&pos[off..off + len], &neg[off..off + len]);
                         for ((b, &p), &n) in out.iter_mut().zip(pos).zip(neg) {
@@ -774,6 +770,24 @@ impl Band {
                 at += len;
             }
         }
+    }
+}
+
+/// Adds signed noise `n` to the bytes of `out` with saturation (`v ^ 0x80` turns the unsigned
+/// byte into a signed one and back). Compiled for the baseline and for AVX2 (32 bytes per
+/// instruction), dispatched at run time; integer arithmetic, so the bytes are the same on every
+/// CPU.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn add_signed_noise(out: &mut [u8], noise: &[i8]) {
+    add_signed_noise_portable(out, noise)
+}
+
+/// The body of [`add_signed_noise`], inlined into each version; called directly it is the
+/// baseline build (the tests run both).
+#[inline(always)]
+fn add_signed_noise_portable(out: &mut [u8], noise: &[i8]) {
+    for (b, &n) in out.iter_mut().zip(noise) {
+        *b = (((*b ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80;
     }
 }
 
@@ -1272,6 +1286,23 @@ mod tests {
                 assert_eq!(signed, v.saturating_add(p).saturating_sub(q), "{v} {n}");
             }
         }
+        // Both builds of the row loop (dispatched: AVX2 on AVX2 CPUs; baseline) on every
+        // (byte, noise) pair, in a length that is not a multiple of the vector width.
+        let pairs: Vec<(u8, i8)> = (0..=255u8)
+            .flat_map(|v| (-128..=127i16).map(move |n| (v, n as i8)))
+            .chain([(7, 3)])
+            .collect();
+        let noise: Vec<i8> = pairs.iter().map(|p| p.1).collect();
+        let want: Vec<u8> = pairs
+            .iter()
+            .map(|&(v, n)| (((v ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80)
+            .collect();
+        let mut a: Vec<u8> = pairs.iter().map(|p| p.0).collect();
+        let mut b = a.clone();
+        add_signed_noise(&mut a, &noise);
+        add_signed_noise_portable(&mut b, &noise);
+        assert_eq!(a, want);
+        assert_eq!(b, want);
         let small = CameraRenderer::new(model(16, 12), 4.0, 1);
         assert!(matches!(small.noise, NoiseTable::Signed(_)));
         let large = CameraRenderer::new(model(16, 12), 60.0, 1);
