@@ -63,8 +63,7 @@ impl MedianFilter {
         // Branch-free validity of 32 beams at a time (vectorises), packed into one word of bits,
         // then one step per set bit: the many no-return beams of a sparse scan cost a fraction of
         // an instruction each.
-        let (lo, hi) = (scan.range_min_m, scan.range_max_m);
-        let valid_at = |r: f32| (r > 0.0) & (r >= lo) & (r <= hi) & (r < f32::INFINITY);
+        let valid_at = |r: f32| scan.is_valid_range(r);
         let mut words = ranges.chunks_exact(32);
         let mut base = 0u32;
         for word in words.by_ref() {

@@ -63,11 +63,14 @@ impl Scan {
 }
 
 impl ScanView<'_> {
-    /// True when `range_m` is a usable return for this scan.
+    /// True when `range_m` is a usable return for this scan: finite, > 0 and within
+    /// `[range_min_m, range_max_m]`. Written without short-circuits (NaN fails every comparison,
+    /// ±inf fails `< inf` or `> 0`) so loops over a whole scan vectorise.
+    #[inline]
     pub fn is_valid_range(&self, range_m: f32) -> bool {
-        range_m.is_finite()
-            && range_m > 0.0
-            && range_m >= self.range_min_m
-            && range_m <= self.range_max_m
+        (range_m > 0.0)
+            & (range_m >= self.range_min_m)
+            & (range_m <= self.range_max_m)
+            & (range_m < f32::INFINITY)
     }
 }

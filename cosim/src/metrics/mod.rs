@@ -179,17 +179,16 @@ fn push_fixed_exact(out: &mut String, v: f64, decimals: usize) -> bool {
     } else {
         (fraction | (1u64 << 52), 1075 - biased_exp)
     };
+    // |v| < 2^40 puts the exponent below 40, so shift ≥ 1075 − (1023 + 39) = 13 > 0.
+    let shift = shift as u32;
     let scaled = mantissa as u128 * POW10[decimals];
-    let q = if shift <= 0 {
-        // |v| < 2^40 and mantissa ≥ 2^52 when shift ≤ 0: no such v.
-        scaled << (-shift) as u32
-    } else if shift >= 120 {
+    let q = if shift >= 120 {
         // scaled < 2^67 < half of 2^shift: rounds to zero.
         0
     } else {
-        let q = scaled >> shift as u32;
-        let rem = scaled & ((1u128 << shift as u32) - 1);
-        let half = 1u128 << (shift as u32 - 1);
+        let q = scaled >> shift;
+        let rem = scaled & ((1u128 << shift) - 1);
+        let half = 1u128 << (shift - 1);
         if rem > half || (rem == half && q & 1 == 1) {
             q + 1
         } else {

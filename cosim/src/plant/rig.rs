@@ -257,21 +257,22 @@ impl PlantRig {
     }
 }
 
-/// The shortest usable return of `scan` (`f32::INFINITY` when there is none), with
-/// [`ScanView::is_valid_range`]'s rule written branch-free so the loop over 3200 beams
-/// vectorises (it was a filter + fold of ~16 instructions per beam, a third of the
-/// simulator's own per-step cost in LiDAR-only runs).
+/// The shortest usable return of `scan` (`f32::INFINITY` when there is none), by the
+/// controller's own [`ScanView::is_valid_range`] (branch-free, so the loop over 3200 beams
+/// vectorises; a filter + fold cost ~16 instructions per beam).
 ///
 /// [`ScanView::is_valid_range`]: agrinav_controller::lidar::ScanView::is_valid_range
 fn min_valid_range_m(scan: &Scan) -> f32 {
-    let (lo, hi) = (scan.range_min_m, scan.range_max_m);
-    // NaN fails every comparison and ±inf fails one of the bounds (or `> 0`), as in
-    // `is_valid_range`. Positive finite floats order like their bit patterns, so the minimum is
-    // an integer minimum (which vectorises; a float min-reduction does not without fast-math).
+    let view = scan.view();
+    // Positive finite floats order like their bit patterns, so the minimum is an integer
+    // minimum (which vectorises; a float min-reduction does not without fast-math).
     let inf_bits = f32::INFINITY.to_bits() as i32;
     let min_bits = scan.ranges_m.iter().fold(inf_bits, |m, &r| {
-        let ok = r > 0.0 && r >= lo && r <= hi && r.is_finite();
-        m.min(if ok { r.to_bits() as i32 } else { inf_bits })
+        m.min(if view.is_valid_range(r) {
+            r.to_bits() as i32
+        } else {
+            inf_bits
+        })
     });
     f32::from_bits(min_bits as u32)
 }
