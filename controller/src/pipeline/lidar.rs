@@ -142,7 +142,11 @@ pub struct LidarPipeline {
     roi: Vec<Point2>,
     roi_beams: Vec<u32>,
     hull_scratch: Vec<(i64, i64, Point2)>,
+    /// Members' points grouped by cluster: cluster `l` is `member_start[l]..member_start[l + 1]`.
     member_points: Vec<Point2>,
+    member_start: Vec<usize>,
+    /// Next free slot per cluster while `member_points` is filled.
+    member_fill: Vec<usize>,
     inflated: Vec<InflatedObstacle>,
     /// Obstacle records not used by the current scan, kept with their buffers for reuse.
     spare_obstacles: Vec<Obstacle>,
@@ -258,6 +262,8 @@ impl LidarPipeline {
             roi_beams: Vec::new(),
             hull_scratch: Vec::new(),
             member_points: Vec::new(),
+            member_start: Vec::new(),
+            member_fill: Vec::new(),
             inflated: Vec::new(),
             spare_obstacles: Vec::new(),
             histogram: PolarHistogram::default(),
@@ -360,19 +366,47 @@ impl LidarPipeline {
             out.obstacles
                 .push(self.spare_obstacles.pop().unwrap_or_default());
         }
+        // Members of every cluster in one pass over the labels (ascending scan index within
+        // each), their points grouped by label in `member_points` (a counting sort).
+        self.member_start.clear();
+        self.member_start.resize(clusters + 1, 0);
+        for ob in out.obstacles.iter_mut() {
+            ob.members.clear();
+        }
+        // Labels are `0..clusters` by construction; the bound only keeps indexing panic-free.
+        for (k, l) in res.labels.iter().enumerate() {
+            if let Some(l) = *l
+                && (l as usize) < clusters
+            {
+                out.obstacles[l as usize].members.push(self.roi_beams[k]);
+                self.member_start[l as usize + 1] += 1;
+            }
+        }
+        for l in 0..clusters {
+            self.member_start[l + 1] += self.member_start[l];
+        }
+        self.member_points.clear();
+        self.member_points
+            .resize(self.member_start[clusters], Point2::origin());
+        self.member_fill.clear();
+        self.member_fill
+            .extend_from_slice(&self.member_start[..clusters]);
+        for (k, l) in res.labels.iter().enumerate() {
+            if let Some(l) = *l
+                && (l as usize) < clusters
+            {
+                let slot = &mut self.member_fill[l as usize];
+                self.member_points[*slot] = self.roi[k];
+                *slot += 1;
+            }
+        }
         for (label, ob) in out.obstacles.iter_mut().enumerate() {
             ob.label = label as u32;
-            ob.members.clear();
-            self.member_points.clear();
-            for (k, l) in res.labels.iter().enumerate() {
-                if *l == Some(label as u32) {
-                    ob.members.push(self.roi_beams[k]);
-                    self.member_points.push(self.roi[k]);
-                }
-            }
             ob.point_count = ob.members.len();
             ob.peak = self.roi[res.centres[label] as usize];
-            graham_scan_into(&self.member_points, &mut self.hull_scratch, &mut ob.hull);
+            let members =
+                &self.member_points[self.member_start[label]..self.member_start[label + 1]];
+            graham_scan_into(members, &mut self.hull_scratch, &mut ob.hull);
             // A cluster has >= min_points >= 1 members, so the hull is never empty.
             let d = rotating_calipers_diameter(&ob.hull).unwrap_or(crate::geometry::Diameter {
                 length_m: 0.0,
