@@ -10,11 +10,21 @@ fn total_order_key(x: Real) -> i64 {
     bits ^ (((bits >> 63) as u64) >> 1) as i64
 }
 
+/// A stand-in for the polar angle `atan2(dy, dx)` of a direction in the upper half-plane (dy ≥ 0,
+/// and dx > 0 when dy = 0: the directions from Graham's pivot, the lowest-then-leftmost point):
+/// `1 − dx/(|dx| + dy)`, which grows from 0 at angle 0 to 2 towards π as the angle does (the
+/// "diamond angle"). Only the order matters to the scan, and a division is a fraction of an
+/// `atan2`'s cost. Non-negative, never −0.
+pub fn pseudo_angle(dx: Real, dy: Real) -> Real {
+    1.0 - dx / (dx.abs() + dy)
+}
+
 /// Convex hull of `points` by Graham's scan (Table 1): strictly convex, counter-clockwise,
 /// starting at the lowest point (leftmost among the lowest, as the paper says).
 ///
-/// The other points are sorted by polar angle about that pivot (`atan2`, a total order, so the
-/// sort can never see an inconsistent comparator); of points with the same angle only the
+/// The other points are sorted by polar angle about that pivot (as [`pseudo_angle`], which orders
+/// directions as the angle does without an `atan2`; a total order, so the sort can never see an
+/// inconsistent comparator); of points with the same angle only the
 /// farthest is kept (Table 1, steps 2-4); the stack then pops while the top two and the next point
 /// make a non-left turn, which also drops collinear boundary points, so the result is what
 /// rotating calipers need. Turns use [`turn`](super::turn): triples within a sine of 1e-10 of a
@@ -49,7 +59,7 @@ pub fn graham_scan_into(
         if *p != pivot {
             let (dx, dy) = (p.x - pivot.x, p.y - pivot.y);
             scratch.push((
-                total_order_key(dy.atan2(dx)),
+                total_order_key(pseudo_angle(dx, dy)),
                 total_order_key(dx * dx + dy * dy),
                 *p,
             ));
@@ -61,8 +71,8 @@ pub fn graham_scan_into(
     out.push(pivot);
     for k in 0..scratch.len() {
         // Same polar angle: keep only the farthest (the last of its run). Equal keys are equal
-        // bits, which for these angles is `==`: an angle is never NaN (finite points) nor −0
-        // (dy ≥ +0 since the pivot is the lowest point).
+        // bits, which for these keys is `==`: a key is never NaN (finite points, and |dx| + dy
+        // > 0 off the pivot) nor −0.
         if k + 1 < scratch.len() && scratch[k + 1].0 == scratch[k].0 {
             continue;
         }
@@ -196,6 +206,37 @@ mod tests {
         #[test]
         fn total_order_key_orders_as_total_cmp(a in any_f64(), b in any_f64()) {
             prop_assert_eq!(total_order_key(a).cmp(&total_order_key(b)), a.total_cmp(&b));
+        }
+
+        /// The pseudo-angle orders pivot directions as `atan2` does wherever the two angles are
+        /// apart by more than rounding, and sits in [0, 2).
+        #[test]
+        fn pseudo_angle_orders_as_atan2(
+            a in (-1e3..1e3f64, 0.0..1e3f64),
+            b in (-1e3..1e3f64, 0.0..1e3f64),
+            scale in prop_oneof![Just(1.0), 1e-6..1e6f64],
+        ) {
+            let valid = |(dx, dy): (f64, f64)| dy > 0.0 || dx > 0.0;
+            prop_assume!(valid(a) && valid(b));
+            let (a, b) = ((a.0 * scale, a.1 * scale), (b.0 * scale, b.1 * scale));
+            let (pa, pb) = (pseudo_angle(a.0, a.1), pseudo_angle(b.0, b.1));
+            prop_assert!((0.0..2.0).contains(&pa) && pa.to_bits() >> 63 == 0, "{pa}");
+            let (ta, tb) = (a.1.atan2(a.0), b.1.atan2(b.0));
+            if (ta - tb).abs() > 1e-12 {
+                prop_assert_eq!(pa < pb, ta < tb, "{:?} {:?}", a, b);
+            }
+        }
+    }
+
+    /// Directions swept through the upper half-plane in 10⁵ steps get strictly growing keys.
+    #[test]
+    fn pseudo_angle_grows_with_the_angle() {
+        let mut last = -1.0;
+        for k in 0..100_000 {
+            let t = k as f64 * std::f64::consts::PI / 100_000.0;
+            let q = pseudo_angle(t.cos(), t.sin());
+            assert!(q > last, "{k}: {q} after {last}");
+            last = q;
         }
     }
 
