@@ -133,7 +133,27 @@ impl MedianFilter {
         }
         let len = self.ext_beam.len();
         let (mut lo, mut hi) = (0usize, 0usize);
-        for v in 0..m {
+        let (ext_beam, ext_range) = (&self.ext_beam[..], &self.ext_range[..]);
+        // A beam whose window is its 2s + 1 neighbours, all valid (a return on a wall or a
+        // trunk): the window is `ext_range[e − s ..= e + s]`.
+        let dense =
+            |e: usize| e >= s && e + s < len && ext_beam[e + s] - ext_beam[e - s] == 2 * s_i;
+        let mut v = 0;
+        while v < m {
+            if s == 2 && dense(pre + v) {
+                // A run of such beams, consecutive in the scan: one vectorised stencil.
+                let mut w = v + 1;
+                while w < m && dense(pre + w) {
+                    w += 1;
+                }
+                let i0 = self.valid[v] as usize;
+                improved_median5_run(
+                    &ext_range[pre + v - 2..pre + w + 2],
+                    &mut out[i0..i0 + (w - v)],
+                );
+                v = w;
+                continue;
+            }
             let i = self.valid[v] as i64;
             while self.ext_beam[lo] < i - s_i {
                 lo += 1;
@@ -141,9 +161,39 @@ impl MedianFilter {
             while hi < len && self.ext_beam[hi] <= i + s_i {
                 hi += 1;
             }
-            let x = self.ext_range[pre + v];
-            out[i as usize] = improved_median_of(x, &self.ext_range[lo..hi], &mut self.window);
+            let x = ext_range[pre + v];
+            out[i as usize] = improved_median_of(x, &ext_range[lo..hi], &mut self.window);
+            v += 1;
         }
+    }
+}
+
+/// [`improved_median_of`] for a run of beams whose windows are all five valid neighbours:
+/// `dst[k]` from the window `src[k..k + 5]` (so `src.len() == dst.len() + 4`). The same
+/// comparisons as the general path — the centre is replaced when it is the window's minimum or
+/// maximum, by the lower median from the same min/max network — written over whole slices so it
+/// vectorises. Valid ranges are finite and > 0, so min/max have no NaN or signed-zero cases and
+/// any lowering gives the same bits.
+fn improved_median5_run(src: &[f32], dst: &mut [f32]) {
+    let n = dst.len().min(src.len().saturating_sub(4));
+    let (a, b, c, d, e) = (
+        &src[..n],
+        &src[1..n + 1],
+        &src[2..n + 2],
+        &src[3..n + 3],
+        &src[4..n + 4],
+    );
+    // Plain compares instead of `f32::min`/`max` (whose NaN handling costs extra
+    // instructions): equal for NaN-free input, and equal values have equal bits without zeros.
+    let min = |a: f32, b: f32| if b < a { b } else { a };
+    let max = |a: f32, b: f32| if b > a { b } else { a };
+    let m3 = |a: f32, b: f32, c: f32| max(min(a, b), min(max(a, b), c));
+    for k in 0..n {
+        let (a, b, x, d, e) = (a[k], b[k], c[k], d[k], e[k]);
+        let lo = min(min(min(min(a, b), x), d), e);
+        let hi = max(max(max(max(a, b), x), d), e);
+        let med = m3(e, max(min(a, b), min(x, d)), min(max(a, b), max(x, d)));
+        dst[k] = if x == lo || x == hi { med } else { x };
     }
 }
 
@@ -389,6 +439,34 @@ mod tests {
             let got = run(&ranges, inc, s);
             let want = reference(&ranges, inc, s);
             proptest::prop_assert_eq!(got, want);
+        }
+    }
+
+    proptest::proptest! {
+        /// Long runs of returns (walls, trunks), the vectorised stencil's case, with exact ties
+        /// and runs that cross the wrap seam or touch the scan's ends: bit for bit the
+        /// definition.
+        #[test]
+        fn dense_runs_equal_the_definition(
+            runs in proptest::collection::vec(
+                (0usize..500, 1usize..90, proptest::collection::vec(proptest::prop_oneof![0.05f32..30.0, proptest::strategy::Strategy::prop_map(1u8..6, |k| k as f32 * 0.25)], 90)),
+                0..6,
+            ),
+            n in proptest::prop_oneof![proptest::strategy::Just(3200usize), 5usize..500],
+            s in proptest::prop_oneof![3 => proptest::strategy::Just(2usize), 1 => 1usize..4],
+            full in proptest::bool::ANY,
+        ) {
+            let mut ranges = vec![f32::INFINITY; n];
+            for (start, len, values) in &runs {
+                for t in 0..*len {
+                    ranges[(start + t) % n] = values[t];
+                }
+            }
+            let inc = if full { TAU / n as f64 } else { 0.001 };
+            let got = run(&ranges, inc, s);
+            let want = reference(&ranges, inc, s);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            proptest::prop_assert_eq!(bits(&got), bits(&want));
         }
     }
 
