@@ -102,14 +102,103 @@ impl CounterRng {
     }
 
     /// Standard normal N(0, 1) for `counter` by the Box–Muller transform on the two 32-bit
-    /// halves of `bits(counter)` (|values| up to 6.7).
+    /// halves of `bits(counter)` (|values| up to 6.7): `√(−2 ln u₁) · cos(2π u₂)`.
+    ///
+    /// `ln` and `cos` are [`ln_unit`] and [`cos_turn`], not libm's: the noise is then the same
+    /// on every platform, and costs less than half as much. Both agree with libm to within
+    /// a few 1e-16 (tests), far below the 1 mm the LiDAR model rounds ranges to.
     pub fn gaussian(&self, counter: u64) -> f64 {
         let b = self.bits(counter);
-        // (hi + 1)·2⁻³² is in (0, 1], so ln never sees 0.
         let u1 = ((b >> 32) + 1) as f64 * (1.0 / (1u64 << 32) as f64);
-        let u2 = (b & 0xFFFF_FFFF) as f64 * (1.0 / (1u64 << 32) as f64);
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        (-2.0 * ln_unit(u1)).sqrt() * cos_turn(b as u32)
     }
+}
+
+/// ln 2 in two parts: the high part has trailing zero bits, so `e · LN2_HI` is exact for the
+/// binary exponents `e` of [`ln_unit`].
+const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+
+/// 1/(2j + 1) for j = 0..=10: atanh(s)/s in z = s².
+const ATANH_SERIES: [f64; 11] = {
+    let mut c = [0.0; 11];
+    let mut j = 0;
+    while j < 11 {
+        c[j] = 1.0 / (2 * j + 1) as f64;
+        j += 1;
+    }
+    c
+};
+
+/// Natural logarithm of `u` in (0, 1] (a uniform draw), without libm.
+///
+/// `u = x · 2^e` with `x` in [√½, √2), so `ln u = e · ln 2 + ln x` (ln 2 in two parts, so the
+/// product is exact), and `ln x = 2 atanh s = 2(s + s³/3 + … + s²¹/21)` with `s = (x − 1)/(x + 1)`,
+/// |s| ≤ 0.1716: the first omitted term is below 1e-18 of the sum. Near u = 1 (e = 0) the result
+/// keeps its relative precision. Values outside (0, 1] give a NaN-free but meaningless result.
+#[inline]
+pub fn ln_unit(u: f64) -> f64 {
+    let bits = u.to_bits();
+    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let mut x = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    if x > std::f64::consts::SQRT_2 {
+        x *= 0.5;
+        e += 1;
+    }
+    let s = (x - 1.0) / (x + 1.0);
+    let p = horner(&ATANH_SERIES, s * s);
+    let e = e as f64;
+    e * LN2_HI + (2.0 * s * p + e * LN2_LO)
+}
+
+/// Taylor coefficients of sin θ / θ in z = θ²: (−1)^j / (2j + 1)!.
+const SIN_TAYLOR: [f64; 8] = taylor(1);
+/// Taylor coefficients of cos θ in z = θ²: (−1)^j / (2j)!.
+const COS_TAYLOR: [f64; 9] = taylor(0);
+
+/// (−1)^j / (2j + first)! for j = 0, 1, … (factorials up to 18! are exact in f64).
+const fn taylor<const N: usize>(first: u64) -> [f64; N] {
+    let mut c = [0.0; N];
+    let mut fact = 1.0f64;
+    let mut k = 1;
+    while k <= first {
+        fact *= k as f64;
+        k += 1;
+    }
+    let mut j = 0;
+    while j < N {
+        c[j] = if j % 2 == 0 { 1.0 / fact } else { -1.0 / fact };
+        let m = (2 * j) as u64 + first;
+        fact *= ((m + 1) * (m + 2)) as f64;
+        j += 1;
+    }
+    c
+}
+
+/// c[0] + c[1]·z + c[2]·z² + …, Horner.
+#[inline]
+fn horner(c: &[f64], z: f64) -> f64 {
+    c.iter().rev().fold(0.0, |p, &c| p * z + c)
+}
+
+/// cos(2π · k/2³²), without libm.
+///
+/// The turn is split into octants in integers (exact), leaving an angle θ in [0, π/4] for
+/// Taylor series of sin (to θ¹⁵) and cos (to θ¹⁶), whose first omitted terms are below 5e-17;
+/// the octant picks one of them and its sign.
+#[inline]
+pub fn cos_turn(k: u32) -> f64 {
+    let octant = k >> 29;
+    let r = k & ((1 << 29) - 1);
+    // Odd octants measure θ from their far end.
+    let t = if octant & 1 == 1 { (1u32 << 29) - r } else { r };
+    let theta = t as f64 * (std::f64::consts::PI / (1u64 << 31) as f64);
+    let z = theta * theta;
+    let sin_t = theta * horner(&SIN_TAYLOR, z);
+    let cos_t = horner(&COS_TAYLOR, z);
+    // Octants 0, 3, 4, 7 take cos θ; 1, 2, 5, 6 take sin θ; 2..=5 are negative.
+    let v = if (octant + 1) & 2 == 0 { cos_t } else { sin_t };
+    if (2..=5).contains(&octant) { -v } else { v }
 }
 
 #[cfg(test)]
@@ -137,6 +226,51 @@ mod tests {
         let u: Vec<f64> = (0..n).map(|i| a.uniform(i)).collect();
         assert!(u.iter().all(|x| (0.0..1.0).contains(x)));
         assert!((u.iter().sum::<f64>() / n as f64 - 0.5).abs() < 0.01);
+    }
+
+    /// Our logarithm against libm's over the whole range of draws: within 2 ulp of the
+    /// result (and of 1e-300 absolute, for u = 1).
+    #[test]
+    fn ln_unit_agrees_with_libm() {
+        let mut us = vec![1.0, 0.5, 2f64.powi(-32), std::f64::consts::FRAC_1_SQRT_2];
+        us.extend([
+            1.0f64.next_down(),
+            std::f64::consts::FRAC_1_SQRT_2.next_up(),
+        ]);
+        let a = CounterRng::new(5, stream::LIDAR);
+        for i in 0..200_000u64 {
+            let b = a.bits(i);
+            us.push(((b >> 32) + 1) as f64 / (1u64 << 32) as f64);
+            // Near 1, where ln is small.
+            us.push(1.0 - (b >> 40) as f64 * 2f64.powi(-52));
+        }
+        for u in us {
+            let (ours, libm) = (ln_unit(u), u.ln());
+            let tol = 2.0 * f64::EPSILON * libm.abs() + 1e-300;
+            assert!((ours - libm).abs() <= tol, "ln({u}): {ours} vs {libm}");
+        }
+    }
+
+    /// Our cos(2πk/2³²) against libm's `cos(2π · k/2³²)`, whose argument is rounded: within
+    /// 1e-15 everywhere (both sides of every octant boundary, and a spread of k).
+    #[test]
+    fn cos_turn_agrees_with_libm() {
+        let mut ks: Vec<u32> = (0..8u32)
+            .flat_map(|o| {
+                let b = o << 29;
+                [b, b.wrapping_sub(1), b + 1, b + (1 << 28)]
+            })
+            .collect();
+        ks.extend([u32::MAX, 1, 2]);
+        ks.extend((0..1_000_000u32).map(|i| i.wrapping_mul(0x9E37_79B9)));
+        for k in ks {
+            let libm = (std::f64::consts::TAU * (k as f64 / (1u64 << 32) as f64)).cos();
+            let ours = cos_turn(k);
+            assert!(
+                (ours - libm).abs() <= 1e-15,
+                "cos_turn({k}): {ours} vs {libm}"
+            );
+        }
     }
 
     #[test]

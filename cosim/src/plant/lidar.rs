@@ -162,6 +162,18 @@ fn ros_header(n: usize, stamp_us: i64, range_min_m: f32, range_max_m: f32, scan:
     scan.range_max_m = range_max_m;
 }
 
+/// `x.round()` (half away from zero) for `x ≥ 0`, in integers below 2⁵²: the x86-64 baseline has
+/// no rounding instruction, so `f64::round` is a library call. Exact: `x − ⌊x⌋` is representable.
+#[inline]
+fn round_non_negative(x: f64) -> f64 {
+    if x < 4_503_599_627_370_496.0 {
+        let t = x as u64 as f64;
+        if x - t >= 0.5 { t + 1.0 } else { t }
+    } else {
+        x.round()
+    }
+}
+
 /// The LiDAR sensor: settings, a noise stream and reusable buffers.
 ///
 /// Cheap by construction: each obstacle is cast against only the beams whose angle interval
@@ -242,7 +254,7 @@ impl Lidar {
         };
         if measured >= p.range_min_m && measured <= p.range_max_m {
             // Dense capsules carry whole millimetres.
-            ((measured * 1000.0).round() / 1000.0) as f32
+            (round_non_negative(measured * 1000.0) / 1000.0) as f32
         } else {
             0.0
         }
@@ -354,6 +366,35 @@ mod tests {
             dropout_prob: 0.0,
             mount_x_m: 0.0,
             ..LidarParams::default()
+        }
+    }
+
+    /// Same bits as `f64::round` on every non-negative value: halves, near-halves, huge values,
+    /// zero, ∞.
+    #[test]
+    fn round_non_negative_is_round() {
+        let mut xs = vec![
+            0.0,
+            0.5,
+            1.5,
+            2.5,
+            0.49999999999999994,
+            4503599627370495.5,
+            4503599627370496.0,
+            1e300,
+            f64::INFINITY,
+        ];
+        for k in 0..200_000u64 {
+            let x = k as f64 * 0.25;
+            xs.extend([
+                x,
+                x.next_up(),
+                x.next_down().max(0.0),
+                k as f64 * 1000.0 * 0.0137 + 50.0,
+            ]);
+        }
+        for x in xs {
+            assert_eq!(round_non_negative(x).to_bits(), x.round().to_bits(), "{x}");
         }
     }
 
