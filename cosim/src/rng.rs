@@ -116,8 +116,8 @@ impl CounterRng {
 
 /// ln 2 in two parts: the high part has trailing zero bits, so `e · LN2_HI` is exact for the
 /// binary exponents `e` of [`ln_unit`].
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 
 /// 1/(2j + 1) for j = 0..=10: atanh(s)/s in z = s².
 const ATANH_SERIES: [f64; 11] = {
@@ -230,6 +230,12 @@ mod tests {
 
     /// Our logarithm against libm's over the whole range of draws: within 2 ulp of the
     /// result (and of 1e-300 absolute, for u = 1).
+    #[test]
+    fn ln2_parts_split_ln2() {
+        assert_eq!(LN2_HI + LN2_LO, std::f64::consts::LN_2);
+        assert!(LN2_HI.to_bits().trailing_zeros() >= 20);
+    }
+
     #[test]
     fn ln_unit_agrees_with_libm() {
         let mut us = vec![1.0, 0.5, 2f64.powi(-32), std::f64::consts::FRAC_1_SQRT_2];
