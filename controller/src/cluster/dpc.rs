@@ -450,7 +450,9 @@ impl DensityPeaks {
             return self.pairs.iter().map(|p| p.0).fold(0.0, Real::max);
         }
         let scale = BUCKETS as Real / radius;
-        let bucket = |d: Real| ((d * scale) as usize).min(BUCKETS - 1);
+        // Through i64 (one instruction on x86-64, where `as usize` takes several): the same
+        // bucket for every d ≥ 0, and a NaN lands in bucket 0 either way.
+        let bucket = |d: Real| ((d * scale) as i64).clamp(0, BUCKETS as i64 - 1) as usize;
         let mut counts = [0usize; BUCKETS];
         for p in &self.pairs {
             counts[bucket(p.0)] += 1;

@@ -124,8 +124,11 @@ impl CellGrid {
     /// never negative for the points the grid was built on, so truncation is the floor.
     #[inline]
     fn cell_row_col(&self, p: &Point2) -> (usize, usize) {
-        let col = (((p.x - self.min_x) * self.inv_cell) as usize).min(self.cols - 1);
-        let row = (((p.y - self.min_y) * self.inv_cell) as usize).min(self.rows - 1);
+        // Through i64, which x86-64 converts in one instruction (`as usize` takes several): the
+        // same cell, since the offsets are ≥ 0 (NaN: 0 either way).
+        let cell = |offset: Real, last: usize| (offset as i64).clamp(0, last as i64) as usize;
+        let col = cell((p.x - self.min_x) * self.inv_cell, self.cols - 1);
+        let row = cell((p.y - self.min_y) * self.inv_cell, self.rows - 1);
         (row, col)
     }
 

@@ -167,7 +167,8 @@ fn ros_header(n: usize, stamp_us: i64, range_min_m: f32, range_max_m: f32, scan:
 #[inline]
 fn round_non_negative(x: f64) -> f64 {
     if x < 4_503_599_627_370_496.0 {
-        let t = x as u64 as f64;
+        // Through i64: x86-64 converts signed integers in one instruction, unsigned in many.
+        let t = x as i64 as f64;
         if x - t >= 0.5 { t + 1.0 } else { t }
     } else {
         x.round()
@@ -269,7 +270,11 @@ impl Lidar {
         let origin = [sensor.x_m, sensor.y_m];
         let max_m = self.params.range_max_m;
         let (hs, hc) = sensor.heading_rad.sin_cos();
-        self.truth_m.fill(f64::INFINITY);
+        // Only the last turn's hits hold anything else than +∞ and 0.
+        for &i in &self.hits {
+            self.truth_m[i as usize] = f64::INFINITY;
+            self.raw_m[i as usize] = 0.0;
+        }
         self.hits.clear();
         for o in &world.obstacles {
             let (dx, dy) = (o.center[0] - origin[0], o.center[1] - origin[1]);
@@ -318,7 +323,6 @@ impl Lidar {
         let base = self.turn << 19;
         self.turn += 1;
         let drop_below = (p.dropout_prob * 2f64.powi(64)).min(u64::MAX as f64) as u64;
-        self.raw_m.fill(0.0);
         for &i in &self.hits {
             let i = i as usize;
             self.raw_m[i] = self.measure(self.truth_m[i], base | (i as u64) << 1, drop_below);
