@@ -80,14 +80,24 @@ pub fn density_order(rho: &[u32], order: &mut Vec<u32>) {
 /// the smallest (any square with root `d*` is within (1 + 2⁻⁵³)⁴ of it). A NaN distance (only
 /// from non-finite points) falls back to the plain scan.
 fn nearest_first(p: &Point2, qs: &[Point2]) -> Option<(Real, usize)> {
-    let (mut min_sq, mut nan) = (Real::INFINITY, false);
-    for q in qs {
-        let sq = dist_sq(p, q);
-        nan |= sq.is_nan();
-        if sq < min_sq {
-            min_sq = sq;
+    // Four independent minima (the minimum does not depend on the order it is taken in), so
+    // the loop is not one long dependency chain.
+    let (mut lanes, mut nan) = ([Real::INFINITY; 4], false);
+    let mut chunks = qs.chunks_exact(4);
+    for c in chunks.by_ref() {
+        for (m, q) in lanes.iter_mut().zip(c) {
+            let sq = dist_sq(p, q);
+            nan |= sq.is_nan();
+            *m = if sq < *m { sq } else { *m };
         }
     }
+    for (m, q) in lanes.iter_mut().zip(chunks.remainder()) {
+        let sq = dist_sq(p, q);
+        nan |= sq.is_nan();
+        *m = if sq < *m { sq } else { *m };
+    }
+    let lo = |a: Real, b: Real| if b < a { b } else { a };
+    let min_sq = lo(lo(lanes[0], lanes[1]), lo(lanes[2], lanes[3]));
     if nan {
         let mut best: Option<(Real, usize)> = None;
         for (k, q) in qs.iter().enumerate() {
