@@ -102,6 +102,46 @@ impl MedianFilter {
             }
             return;
         }
+        if s <= 2 {
+            // Short windows straight from the scan. A beam whose 2s + 1 neighbours are all valid
+            // (a return on a wall or a trunk: most of them) has the window
+            // `ranges[i − s ..= i + s]`; a run of such beams is one vectorised stencil (s = 2).
+            // The others gather their valid neighbours in window order (ascending beam, around
+            // the seam when the scan wraps), which is what the general path below sees.
+            let valid = &self.valid[..];
+            let dense =
+                |v: usize| v >= s && v + s < m && valid[v + s] - valid[v - s] == 2 * s as u32;
+            let mut v = 0;
+            while v < m {
+                let i = valid[v] as usize;
+                if s == 2 && dense(v) {
+                    let mut w = v + 1;
+                    while w < m && dense(w) {
+                        w += 1;
+                    }
+                    improved_median5_run(&ranges[i - 2..i + (w - v) + 2], &mut out[i..i + (w - v)]);
+                    v = w;
+                    continue;
+                }
+                self.window.clear();
+                for k in 0..=2 * s {
+                    let j = i as i64 + k as i64 - s as i64;
+                    let j = if wrap {
+                        j.rem_euclid(n as i64) as usize
+                    } else if (0..n as i64).contains(&j) {
+                        j as usize
+                    } else {
+                        continue;
+                    };
+                    if valid_at(ranges[j]) {
+                        self.window.push(ranges[j]);
+                    }
+                }
+                out[i] = improved_median_of(ranges[i], &self.window, &mut self.ext_range);
+                v += 1;
+            }
+            return;
+        }
         // The valid beams as (beam index, range) in one list, extended on both ends by the
         // valid beams within `s` of the other end, shifted by ∓n, when the scan wraps (since
         // 2s + 1 < n, no beam is in a window twice). Each window is then a contiguous run of the
@@ -133,27 +173,8 @@ impl MedianFilter {
         }
         let len = self.ext_beam.len();
         let (mut lo, mut hi) = (0usize, 0usize);
-        let (ext_beam, ext_range) = (&self.ext_beam[..], &self.ext_range[..]);
-        // A beam whose window is its 2s + 1 neighbours, all valid (a return on a wall or a
-        // trunk): the window is `ext_range[e − s ..= e + s]`.
-        let dense =
-            |e: usize| e >= s && e + s < len && ext_beam[e + s] - ext_beam[e - s] == 2 * s_i;
-        let mut v = 0;
-        while v < m {
-            if s == 2 && dense(pre + v) {
-                // A run of such beams, consecutive in the scan: one vectorised stencil.
-                let mut w = v + 1;
-                while w < m && dense(pre + w) {
-                    w += 1;
-                }
-                let i0 = self.valid[v] as usize;
-                improved_median5_run(
-                    &ext_range[pre + v - 2..pre + w + 2],
-                    &mut out[i0..i0 + (w - v)],
-                );
-                v = w;
-                continue;
-            }
+        let ext_range = &self.ext_range[..];
+        for v in 0..m {
             let i = self.valid[v] as i64;
             while self.ext_beam[lo] < i - s_i {
                 lo += 1;
@@ -163,7 +184,6 @@ impl MedianFilter {
             }
             let x = ext_range[pre + v];
             out[i as usize] = improved_median_of(x, &ext_range[lo..hi], &mut self.window);
-            v += 1;
         }
     }
 }
