@@ -139,12 +139,13 @@ const ATANH_SERIES: [f64; 11] = {
 #[inline]
 pub fn ln_unit(u: f64) -> f64 {
     let bits = u.to_bits();
-    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
-    let mut x = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-    if x > std::f64::consts::SQRT_2 {
-        x *= 0.5;
-        e += 1;
-    }
+    let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let x = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    // x > √2: halve it (exactly) and count one more in the exponent. Without a branch: the draws
+    // land on either side at random, and a mispredicted branch costs more than the multiply.
+    let big = (x > std::f64::consts::SQRT_2) as u64;
+    let x = x * f64::from_bits(0x3ff0_0000_0000_0000 - (big << 52));
+    let e = e + big as i64;
     let s = (x - 1.0) / (x + 1.0);
     let p = estrin(&ATANH_SERIES, s * s);
     let e = e as f64;
@@ -206,15 +207,20 @@ fn estrin<const N: usize>(c: &[f64; N], z: f64) -> f64 {
 pub fn cos_turn(k: u32) -> f64 {
     let octant = k >> 29;
     let r = k & ((1 << 29) - 1);
-    // Odd octants measure θ from their far end.
-    let t = if octant & 1 == 1 { (1u32 << 29) - r } else { r };
+    // Odd octants measure θ from their far end: t = 2²⁹ − r (as −r + 2²⁹ in wrapping
+    // arithmetic). Branch-free here and below: the octant is random.
+    let odd = octant & 1;
+    let m = 0u32.wrapping_sub(odd);
+    let t = (r ^ m).wrapping_add(odd).wrapping_add(m & (1 << 29));
     let theta = t as f64 * (std::f64::consts::PI / (1u64 << 31) as f64);
     let z = theta * theta;
     let sin_t = theta * estrin(&SIN_TAYLOR, z);
     let cos_t = estrin(&COS_TAYLOR, z);
     // Octants 0, 3, 4, 7 take cos θ; 1, 2, 5, 6 take sin θ; 2..=5 are negative.
-    let v = if (octant + 1) & 2 == 0 { cos_t } else { sin_t };
-    if (2..=5).contains(&octant) { -v } else { v }
+    let take_sin = 0u64.wrapping_sub((((octant + 1) >> 1) & 1) as u64);
+    let v = (sin_t.to_bits() & take_sin) | (cos_t.to_bits() & !take_sin);
+    let negative = ((octant.wrapping_sub(2)) < 4) as u64;
+    f64::from_bits(v ^ (negative << 63))
 }
 
 #[cfg(test)]

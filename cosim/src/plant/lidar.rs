@@ -169,7 +169,8 @@ fn round_non_negative(x: f64) -> f64 {
     if x < 4_503_599_627_370_496.0 {
         // Through i64: x86-64 converts signed integers in one instruction, unsigned in many.
         let t = x as i64 as f64;
-        if x - t >= 0.5 { t + 1.0 } else { t }
+        // Branch-free: the fraction is ≥ ½ at random, and a mispredict costs more than an add.
+        t + ((x - t >= 0.5) as u8 as f64)
     } else {
         x.round()
     }
