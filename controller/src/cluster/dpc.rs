@@ -56,6 +56,13 @@ pub struct DpcResult {
     pub centres: Vec<u32>,
 }
 
+/// (distance, position) as an integer that orders as the pair does (lexicographically), for a
+/// finite distance ≥ +0 (or +∞).
+#[inline]
+fn best_key(d: Real, position: u32) -> u128 {
+    ((d.to_bits() as u128) << 32) | position as u128
+}
+
 /// Rank (0-based, ascending) of d_c among `pairs` pairwise distances: `round(q·(P−1))`.
 pub fn dc_rank(pairs: usize, quantile: Real) -> usize {
     if pairs == 0 {
@@ -191,8 +198,9 @@ pub struct DensityPeaks {
     in_bucket: Vec<Real>,
     /// Position of each point in `result.order`.
     pos: Vec<u32>,
-    /// Nearest earlier point found so far per point: (distance, its position in the order).
-    best: Vec<(Real, u32)>,
+    /// Nearest earlier point found so far per point: (distance, its position in the order) as
+    /// a [`best_key`].
+    best: Vec<u128>,
     pending: Vec<u32>,
     /// The points in density order (for the direct scans).
     ordered: Vec<Point2>,
@@ -232,11 +240,11 @@ impl DensityPeaks {
         let rho = &mut self.result.rho;
         rho.clear();
         rho.resize(n, 0);
+        // Counted without a branch: about one pair in five is at d_c or beyond, at random.
         for &(d, i, j) in &self.pairs {
-            if d < dc {
-                rho[i as usize] += 1;
-                rho[j as usize] += 1;
-            }
+            let within = (d < dc) as u32;
+            rho[i as usize] += within;
+            rho[j as usize] += within;
         }
         density_order_counting(rho, &mut self.rho_counts, &mut self.result.order);
         self.pos.clear();
@@ -247,17 +255,18 @@ impl DensityPeaks {
 
         // Eq. (11): δ and the nearest earlier point. The list holds every pair within `radius`,
         // so a point with an earlier one within it finds its nearest (ties: earliest in order).
+        // Each point's best (d, earlier position) as one integer, `d`'s bits above the position:
+        // distances are finite and ≥ 0, whose bits order as they do, so the integer minimum is
+        // the lexicographic one, and it needs no data-dependent branch.
         self.best.clear();
-        self.best.resize(n, (Real::INFINITY, u32::MAX));
+        self.best.resize(n, best_key(Real::INFINITY, u32::MAX));
         {
             let (pos, best) = (&self.pos, &mut self.best);
             for &(d, i, j) in &self.pairs {
                 let (pi, pj) = (pos[i as usize], pos[j as usize]);
                 let (later, earlier) = if pj < pi { (i, pj) } else { (j, pi) };
                 let b = &mut best[later as usize];
-                if (d, earlier) < *b {
-                    *b = (d, earlier);
-                }
+                *b = (*b).min(best_key(d, earlier));
             }
         }
         self.result.delta_m.clear();
@@ -267,7 +276,8 @@ impl DensityPeaks {
         let mut pending = std::mem::take(&mut self.pending);
         pending.clear();
         for (k, &i) in self.result.order.iter().enumerate() {
-            let (d, pj) = self.best[i as usize];
+            let key = self.best[i as usize];
+            let (d, pj) = (Real::from_bits((key >> 32) as u64), key as u32);
             if k == 0 {
                 let f = &points[i as usize];
                 self.result.delta_m[i as usize] =
@@ -430,11 +440,18 @@ impl DensityPeaks {
         } else {
             Real::INFINITY
         };
+        // Likewise `sq <= r2_below` implies `√sq < r` (r2_below is below r²·(1 − 9·10⁻¹⁵)): most
+        // pairs are taken on the squared distance alone, so no branch waits for the root.
+        let r2_below = if r2.is_normal() {
+            r2 * (1.0 - 1e-14)
+        } else {
+            0.0
+        };
         let complete = self.grid.for_each_candidate_pair(|i, j| {
             let sq = dist_sq(&points[i as usize], &points[j as usize]);
             if sq <= r2_above {
                 let d = sq.sqrt(); // = dist(points[i], points[j])
-                if d <= r {
+                if sq <= r2_below || d <= r {
                     pairs.push((d, i.min(j), i.max(j)));
                 }
             }
