@@ -51,9 +51,11 @@ impl MedianFilter {
     /// which can never hold for `x_i > x_max` since `x_i` is in its own window; we read it as
     /// "x_i is an extreme of its window", which is what the text describes.
     ///
-    /// Work is O(beams) for the validity test plus O(valid · s): each window is a contiguous run
-    /// of the list of valid beams (two pointers), so no-return beams cost nothing further and a
-    /// window is copied only when its centre is an extreme.
+    /// Work is O(beams) for the validity test plus O(valid · s), so no-return beams cost nothing
+    /// further. Windows of up to five beams (s ≤ 2, the default is 2) are read straight from the
+    /// scan: a run of beams whose windows are all valid (a wall, a trunk) is one vectorised
+    /// stencil, the others gather their valid neighbours. Wider windows are contiguous runs of
+    /// the list of valid beams (two pointers), copied only when their centre is an extreme.
     pub fn apply(&mut self, scan: &ScanView<'_>, half_window: usize, out: &mut Vec<f32>) {
         let ranges = scan.ranges_m;
         let n = ranges.len();
