@@ -19,13 +19,26 @@
 //! distance transform's flat cost is only reached again near R ≈ 500, far above the paper's 25. A step after which nothing can change
 //! is skipped: after `w + h` steps the result is final (every pixel of the frame is within
 //! L1 distance w + h − 2 of every other), so huge R cost no more than that.
+//!
+//! Change (speed, same result), 2026-12-13: a cross step runs as one flat loop over all rows
+//! (frame columns included, restored afterwards) instead of one 10-word loop per row, and the
+//! bit planes keep their all-ones frame between calls. Callgrind, 640×480, R = 10 (the `orchard`
+//! co-simulation): erosion 1.39 M -> 0.91 M instructions per frame (the 10 cross steps 0.62 M ->
+//! 0.28 M, the per-call memset of both planes 0.10 M -> 0).
 
 /// Reusable scratch of [`erode_diamond`]: two bit planes, `(h + 2)` rows of `words + 2` words,
 /// with a frame of all-ones words (the outside counts as set) around the data.
+///
+/// The frame words (and the padding bits past the width) are written when the frame size
+/// changes and are never overwritten after that: [`pack`] writes only data words and each cross
+/// step restores the frame words it computed over, so the planes are not re-initialised (a
+/// ~90 KB memset at 640×480) on every call.
 #[derive(Debug, Clone, Default)]
 pub struct ErosionScratch {
     cur: Vec<u64>,
     next: Vec<u64>,
+    /// `(w, h)` the frames of `cur` and `next` were laid out for.
+    dims: (usize, usize),
 }
 
 /// `SPREAD[b]`: the 8 bits of `b` as 8 bytes 0/1, bit k in byte k (little-endian).
@@ -94,9 +107,12 @@ fn erode_diamond_with(
     } else {
         !0u64 << (w % 64)
     };
-    for plane in [&mut scratch.cur, &mut scratch.next] {
-        plane.clear();
-        plane.resize(len, !0);
+    if scratch.dims != (w, h) || scratch.cur.len() != len || scratch.next.len() != len {
+        for plane in [&mut scratch.cur, &mut scratch.next] {
+            plane.clear();
+            plane.resize(len, !0);
+        }
+        scratch.dims = (w, h);
     }
     pack(&mask[..n], w, h, stride, pad, &mut scratch.cur);
     let steps = (r as usize).min(w + h);
@@ -149,23 +165,40 @@ fn cross_step(cur: &[u64], next: &mut [u64], words: usize, h: usize, pad: u64) {
 
 /// The body of [`cross_step`], inlined into each of its versions; called directly it is the
 /// baseline build (the tests run both).
+///
+/// Rows 1..=h are one flat run of `h·stride` words, frame columns included: one long loop over
+/// five shifted slices (which the compiler vectorises) instead of `h` loops of `words` (10 at
+/// 640 px, mostly loop overhead). The frame columns come out of it wrong and are set back to
+/// all ones afterwards, with the padding bits; the data words read only `cur`, whose frame is
+/// intact, so they are exactly what the row-by-row loop gave.
 #[inline(always)]
 fn cross_step_portable(cur: &[u64], next: &mut [u64], words: usize, h: usize, pad: u64) {
     let stride = words + 2;
-    for y in 1..=h {
-        let up = &cur[(y - 1) * stride + 1..][..words];
-        let down = &cur[(y + 1) * stride + 1..][..words];
-        let row = &cur[y * stride..][..stride];
-        let (left, mid, right) = (&row[..words], &row[1..=words], &row[2..]);
-        let out = &mut next[y * stride + 1..][..words];
-        for i in 0..words {
-            let a = mid[i];
-            // Pixel x − 1 is bit j − 1 (or bit 63 of the word before), x + 1 is bit j + 1.
-            let west = (a << 1) | (left[i] >> 63);
-            let east = (a >> 1) | (right[i] << 63);
-            out[i] = a & west & east & up[i] & down[i];
-        }
-        out[words - 1] |= pad;
+    let n = h * stride;
+    let (up, down) = (&cur[..n], &cur[2 * stride..2 * stride + n]);
+    let (left, mid, right) = (
+        &cur[stride - 1..stride - 1 + n],
+        &cur[stride..stride + n],
+        &cur[stride + 1..stride + 1 + n],
+    );
+    let out = &mut next[stride..stride + n];
+    for (((((o, &a), &l), &r), &u), &d) in out
+        .iter_mut()
+        .zip(mid)
+        .zip(left)
+        .zip(right)
+        .zip(up)
+        .zip(down)
+    {
+        // Pixel x − 1 is bit j − 1 (or bit 63 of the word before), x + 1 is bit j + 1.
+        let west = (a << 1) | (l >> 63);
+        let east = (a >> 1) | (r << 63);
+        *o = a & west & east & u & d;
+    }
+    for row in out.chunks_exact_mut(stride) {
+        row[0] = !0;
+        row[words] |= pad;
+        row[words + 1] = !0;
     }
 }
 
@@ -246,6 +279,36 @@ mod tests {
                 .collect();
             for r in [0u32, 1, 2, 3, 5, 30, 254, 255, 300] {
                 erode_diamond(&m, w, h, r, &mut d, &mut s);
+                assert_eq!(d, naive(&m, w, h, i64::from(r)), "{w}x{h} r={r}");
+            }
+        }
+    }
+
+    #[test]
+    fn reused_scratch_gives_what_a_fresh_one_gives() {
+        // The frame words are laid out once per size and kept: switching sizes back and forth,
+        // and running fewer steps after more (so the planes were swapped an odd number of
+        // times), must give what a fresh scratch gives, in both builds of the cross step.
+        let mut s = ErosionScratch::default();
+        let mut d = Vec::new();
+        let builds: [CrossStep; 2] = [cross_step, cross_step_portable];
+        let mut seed = 40;
+        for &(w, h, r) in &[
+            (65usize, 9usize, 3u32),
+            (70, 5, 2),
+            (65, 9, 0),
+            (64, 9, 5),
+            (65, 9, 1),
+            (130, 4, 4),
+            (65, 9, 3),
+        ] {
+            seed += 1;
+            let m = random_mask(w, h, 240, seed);
+            for step in builds {
+                let count = erode_diamond_with(step, &m, w, h, r, &mut d, &mut s);
+                let (mut fresh, mut fs) = (Vec::new(), ErosionScratch::default());
+                let want = erode_diamond_with(step, &m, w, h, r, &mut fresh, &mut fs);
+                assert_eq!((count, &d), (want, &fresh), "{w}x{h} r={r}");
                 assert_eq!(d, naive(&m, w, h, i64::from(r)), "{w}x{h} r={r}");
             }
         }
