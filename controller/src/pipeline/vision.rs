@@ -11,7 +11,7 @@ use crate::vision::camera::{CameraModel, UndistortMap};
 use crate::vision::erosion::{ErosionScratch, erode_diamond};
 use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
-use crate::vision::hue::{ChromaCount, hue_row};
+use crate::vision::hue::{ChromaCount, hue_row_counting};
 use crate::vision::mean_filter::{MeanScratch, mean_filter_streaming};
 use crate::vision::otsu::{
     HistogramParts, binarize, bottom_centre_is_above, class_means, otsu_threshold,
@@ -351,10 +351,7 @@ impl VisionPipeline {
             sp.window as usize,
             &mut self.mean,
             &mut self.mean_scratch,
-            |y, row| {
-                hue_row(&src, y, row);
-                chroma.add_row(&src, y, min_chroma, CHROMA_SAMPLE_STEP);
-            },
+            |y, row| hue_row_counting(&src, y, row, min_chroma, CHROMA_SAMPLE_STEP, &mut chroma),
             |row| hist_parts.add(row),
         );
         // Stages 3–5: Otsu (Eq. 24), binarisation, erosion (Eq. 25).

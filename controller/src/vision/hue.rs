@@ -12,6 +12,11 @@
 //! of them picking the channels out of the packed 3-byte pixels (SSE2 has no byte shuffle). An
 //! exhaustive test over all 2^24 colours pins it to exact integer division and to the `f64`
 //! reference.
+//!
+//! Change (speed, same codes and counts), 2026-12-13: the pipeline's washed-out test no longer
+//! makes its own pass over every 4th row's bytes; [`hue_row_counting`] writes the chroma flags
+//! from the hue loop's `max − min`. Callgrind, 640×480 (`orchard` co-simulation): hue plus chroma
+//! 1.65 M -> 1.36 M instructions per frame.
 
 use super::frame::{FrameError, FrameView, PixelFormat};
 
@@ -48,6 +53,13 @@ const ROUND_MAGIC: f32 = 12_582_912.0;
 /// are exact in `f32`). Gray pixels (d = 0) have N = 0 and divide 1 by 4: code 0.
 #[inline(always)]
 pub fn hue_code_of_rgb(r: u8, g: u8, b: u8) -> u8 {
+    hue_code_and_chroma(r, g, b).0
+}
+
+/// [`hue_code_of_rgb`] and the pixel's chroma `max(R,G,B) − min(R,G,B)` (the `d` it divides by),
+/// for callers that want both from one pass.
+#[inline(always)]
+fn hue_code_and_chroma(r: u8, g: u8, b: u8) -> (u8, i16) {
     let (r, g, b) = (i16::from(r), i16::from(g), i16::from(b));
     let mx = r.max(g).max(b);
     let d = mx - r.min(g).min(b);
@@ -61,7 +73,7 @@ pub fn hue_code_of_rgb(r: u8, g: u8, b: u8) -> u8 {
     };
     let n = if n < 0 { n + 6 * d } else { n };
     let q = (170.0 * f32::from(n) + 1.0) / f32::from(4 * d.max(1)) + ROUND_MAGIC;
-    q.to_bits() as u8
+    (q.to_bits() as u8, d)
 }
 
 /// Fills `out` (packed, `width·height` bytes, resized if needed) with the 8-bit hue code of every
@@ -119,6 +131,107 @@ fn codes_of_row<const BPP: usize, const RO: usize, const BO: usize>(row: &[u8], 
     for (px, o) in row.chunks_exact(BPP).zip(dst.iter_mut()) {
         *o = hue_code_of_rgb(px[RO], px[1], px[BO]);
     }
+}
+
+/// [`hue_row`] and [`ChromaCount::add_row`] of the same row in one pass over its pixels: on a
+/// sampled row (`y` a multiple of `step`) the hue loop also writes each pixel's chroma flag
+/// (its `max − min` is the `d` the hue divides by) and the samples read theirs from that, instead
+/// of a second pass over the row's bytes. Same codes and counts as the two calls (tested);
+/// baseline and AVX2 versions, dispatched at run time.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+pub fn hue_row_counting(
+    frame: &FrameView,
+    y: usize,
+    dst: &mut [u8],
+    min_chroma: u8,
+    step: usize,
+    count: &mut ChromaCount,
+) {
+    hue_row_counting_portable(frame, y, dst, min_chroma, step, count)
+}
+
+/// The body of [`hue_row_counting`] (see [`hue_row_portable`]).
+#[inline(always)]
+fn hue_row_counting_portable(
+    frame: &FrameView,
+    y: usize,
+    dst: &mut [u8],
+    min_chroma: u8,
+    step: usize,
+    count: &mut ChromaCount,
+) {
+    let w = frame.width as usize;
+    let step = step.max(1);
+    let bpp = frame.format.bytes_per_pixel();
+    let start = y.saturating_mul(frame.stride_bytes);
+    if !y.is_multiple_of(step) || frame.format == PixelFormat::Gray8 {
+        // No samples on this row.
+        hue_row_portable(frame, y, dst);
+        return;
+    }
+    let row = frame.data.get(start..start.saturating_add(w * bpp));
+    let (Some(row), true) = (row, dst.len() >= w) else {
+        // A row outside the data or a short `dst` (whose untouched tail the samples may not
+        // read): the two calls.
+        hue_row_portable(frame, y, dst);
+        count.add_row(frame, y, min_chroma, step);
+        return;
+    };
+    match frame.format {
+        PixelFormat::Gray8 => {}
+        PixelFormat::Rgb8 => codes_and_samples::<3, 0, 2>(row, dst, min_chroma, step, count),
+        PixelFormat::Bgr8 => codes_and_samples::<3, 2, 0>(row, dst, min_chroma, step, count),
+        PixelFormat::Rgba8 => codes_and_samples::<4, 0, 2>(row, dst, min_chroma, step, count),
+        PixelFormat::Bgra8 => codes_and_samples::<4, 2, 0>(row, dst, min_chroma, step, count),
+    }
+}
+
+/// [`codes_of_row`] of a whole row (`dst.len() >= row.len() / BPP`) that also counts the chroma
+/// samples at pixels 0, `step`, 2·`step`... (those of [`ChromaCount::add_samples`]), block by
+/// block through a small flag buffer.
+#[inline(always)]
+fn codes_and_samples<const BPP: usize, const RO: usize, const BO: usize>(
+    row: &[u8],
+    dst: &mut [u8],
+    min_chroma: u8,
+    step: usize,
+    count: &mut ChromaCount,
+) {
+    const BLOCK: usize = 256;
+    let mut flags = [0u8; BLOCK];
+    let min_chroma = i16::from(min_chroma);
+    // The first sample of the current block, counted from the block's start.
+    let mut first = 0;
+    let (mut sampled, mut chromatic) = (0u64, 0u64);
+    for (pixels, out) in row.chunks(BLOCK * BPP).zip(dst.chunks_mut(BLOCK)) {
+        for ((px, o), f) in pixels.chunks_exact(BPP).zip(out.iter_mut()).zip(&mut flags) {
+            let (code, chroma) = hue_code_and_chroma(px[RO], px[1], px[BO]);
+            *o = code;
+            *f = u8::from(chroma >= min_chroma);
+        }
+        let m = pixels.len() / BPP;
+        if first < m {
+            let samples = &flags[first..m];
+            let n = samples.len().div_ceil(step);
+            sampled += n as u64;
+            chromatic += if step == 4 {
+                // The pipeline's step: every 4th byte, a loop the compiler vectorises.
+                let whole = samples.chunks_exact(4);
+                let tail = whole.remainder().first().copied().unwrap_or(0);
+                whole.map(|c| u32::from(c[0])).sum::<u32>() + u32::from(tail)
+            } else {
+                samples
+                    .iter()
+                    .step_by(step)
+                    .map(|&f| u32::from(f))
+                    .sum::<u32>()
+            } as u64;
+            first += n * step;
+        }
+        first -= m;
+    }
+    count.sampled += sampled;
+    count.chromatic += chromatic;
 }
 
 /// Share of pixels, sampled every `step` rows and columns, whose chroma `max(R,G,B) − min(R,G,B)`
@@ -338,6 +451,83 @@ mod tests {
                 chroma_flags_portable(&a, &b, &c, min_chroma, &mut f2);
                 assert_eq!(f1, want, "n = {n}, min = {min_chroma}");
                 assert_eq!(f2, want, "n = {n}, min = {min_chroma}");
+            }
+        }
+    }
+
+    /// The fused hue + chroma row against the two separate calls, both builds, every layout.
+    #[test]
+    fn hue_row_counting_equals_hue_row_and_add_row() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let data: Vec<u8> = (0..40_000)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                // Mostly low-chroma pixels so that both flag values occur.
+                if x % 3 == 0 {
+                    x as u8
+                } else {
+                    100 + (x as u8 % 40)
+                }
+            })
+            .collect();
+        for format in [
+            PixelFormat::Gray8,
+            PixelFormat::Rgb8,
+            PixelFormat::Bgr8,
+            PixelFormat::Rgba8,
+            PixelFormat::Bgra8,
+        ] {
+            let bpp = format.bytes_per_pixel();
+            for (w, h, pad) in [
+                (23usize, 7usize, 0usize),
+                (1, 3, 2),
+                (256, 2, 0),
+                (257, 3, 5),
+                (640, 4, 0),
+                (700, 2, 1),
+            ] {
+                let stride = w * bpp + pad;
+                let f = FrameView {
+                    stamp_us: 0,
+                    width: w as u32,
+                    height: h as u32,
+                    stride_bytes: stride,
+                    format,
+                    data: &data[..stride * (h - 1) + w * bpp],
+                };
+                for step in [0usize, 1, 3, 4, 300] {
+                    for min_chroma in [0u8, 24, 200, 255] {
+                        for y in 0..h + 1 {
+                            // y = h is outside the data; a short dst takes the two calls.
+                            for dst_len in [w, w.saturating_sub(1)] {
+                                let (mut want, mut want_count) =
+                                    (vec![7u8; dst_len], ChromaCount::default());
+                                hue_row(&f, y, &mut want);
+                                want_count.add_row(&f, y, min_chroma, step);
+                                let builds: [fn(
+                                    &FrameView,
+                                    usize,
+                                    &mut [u8],
+                                    u8,
+                                    usize,
+                                    &mut ChromaCount,
+                                ); 2] = [hue_row_counting, hue_row_counting_portable];
+                                for build in builds {
+                                    let (mut got, mut count) =
+                                        (vec![7u8; dst_len], ChromaCount::default());
+                                    build(&f, y, &mut got, min_chroma, step, &mut count);
+                                    assert_eq!(
+                                        (&got, count),
+                                        (&want, want_count),
+                                        "{format:?} {w}x{h} y {y} step {step} min {min_chroma} dst {dst_len}"
+                                    );
+                                }
+                            }
+                        }
+                    }
+                }
             }
         }
     }
