@@ -14,7 +14,7 @@ use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
 use crate::vision::hue::{ChromaCount, hue_row_counting};
 use crate::vision::mean_filter::{MeanScratch, mean_filter_streaming};
 use crate::vision::otsu::{
-    HistogramParts, binarize, bottom_centre_is_above, class_means, otsu_threshold,
+    PairHistogram, binarize, bottom_centre_is_above, class_means, otsu_threshold,
 };
 use crate::vision::scan_lines::{ScanLine, scan_lines};
 use crate::vision::track_geometry::{
@@ -184,6 +184,7 @@ pub struct VisionPipeline {
     eroded: Vec<u8>,
     erosion: ErosionScratch,
     mean_scratch: MeanScratch,
+    histogram: PairHistogram,
     runs: Vec<TrackRun>,
     ground: Vec<Point2>,
     outcome: VisionOutcome,
@@ -208,6 +209,7 @@ impl VisionPipeline {
             eroded: Vec::new(),
             erosion: ErosionScratch::default(),
             mean_scratch: MeanScratch::default(),
+            histogram: PairHistogram::default(),
             runs: Vec::new(),
             ground: Vec::new(),
             outcome: VisionOutcome::empty(),
@@ -342,7 +344,6 @@ impl VisionPipeline {
         // row is filtered while still in cache; the hue plane is kept whole for dumps. The
         // washed-out test samples the same frame rows as they go by.
         let mut chroma = ChromaCount::default();
-        let mut hist_parts = HistogramParts::default();
         let min_chroma = self.cfg.min_chroma;
         mean_filter_streaming(
             &mut self.hue,
@@ -352,11 +353,11 @@ impl VisionPipeline {
             &mut self.mean,
             &mut self.mean_scratch,
             |y, row| hue_row_counting(&src, y, row, min_chroma, CHROMA_SAMPLE_STEP, &mut chroma),
-            |row| hist_parts.add(row),
+            |row| self.histogram.add(row),
         );
         // Stages 3–5: Otsu (Eq. 24), binarisation, erosion (Eq. 25).
         let mut hist = [0u32; 256];
-        hist_parts.finish(&mut hist);
+        self.histogram.finish(&mut hist);
         let otsu = otsu_threshold(&hist, self.cfg.otsu_tie);
         let means = class_means(&hist, otsu.cut);
         let above = match self.cfg.track_polarity {

@@ -54,6 +54,192 @@ impl HistogramParts {
     }
 }
 
+/// Pairs per table of [`PairHistogram`]: every `(a, b)` of two bytes.
+const PAIRS: usize = 1 << 16;
+
+/// A 256-bin histogram built slice by slice from *pairs* of adjacent values: each pair `(a, b)`
+/// is one count in a 65536-bin table at `a + 256·b` (one 16-bit load and one increment per two
+/// values, ≈1.1 instructions per value against [`HistogramParts`]' ≈2.2), and
+/// [`PairHistogram::finish`] folds the table into the 256 bins by its row and column sums. Pairs
+/// alternate between two tables so that a run of equal pairs (a flat patch of the image) does not
+/// make one long chain of dependent increments. Only the square `[lo, hi]²` of the smallest and
+/// largest value added can hold counts; `finish` reads and clears just that, so the tables are all
+/// zeros again afterwards and nothing else is ever cleared. 512 KB, allocated once (the pipeline
+/// keeps one).
+#[derive(Debug, Clone)]
+pub struct PairHistogram {
+    /// Two tables of [`PAIRS`] counts: pairs (0, 1) of every 4 values in the first, (2, 3) in
+    /// the second.
+    pairs: Vec<u32>,
+    /// Values left over at the end of a slice (fewer than 4).
+    single: [u32; 256],
+    /// Smallest and largest value added since the last `finish`, lane by lane (`lo > hi`:
+    /// none); reduced to one value only by `finish`.
+    range: MinMax,
+}
+
+impl Default for PairHistogram {
+    fn default() -> PairHistogram {
+        PairHistogram {
+            pairs: vec![0; 2 * PAIRS],
+            single: [0; 256],
+            range: MinMax::default(),
+        }
+    }
+}
+
+impl PairHistogram {
+    /// Counts the values of `src`.
+    pub fn add(&mut self, src: &[u8]) {
+        self.range.add(src);
+        let Some((t0, t1)) = self.tables() else {
+            return;
+        };
+        // The pair at byte i as one 16-bit load (built from two byte loads, the compiler
+        // computes the row and column of the index apart: 5 instructions instead of 2).
+        let word = |c: &[u8], i: usize| -> usize {
+            let b: [u8; 2] = c[i..i + 2].try_into().unwrap_or_default();
+            usize::from(u16::from_le_bytes(b))
+        };
+        let mut chunks = src.chunks_exact(32);
+        for c in &mut chunks {
+            for k in 0..8 {
+                t0[word(c, 4 * k)] += 1;
+                t1[word(c, 4 * k + 2)] += 1;
+            }
+        }
+        let mut quads = chunks.remainder().chunks_exact(4);
+        for q in &mut quads {
+            t0[word(q, 0)] += 1;
+            t1[word(q, 2)] += 1;
+        }
+        for &v in quads.remainder() {
+            self.single[usize::from(v)] += 1;
+        }
+    }
+
+    /// The two tables as fixed-size arrays (a 16-bit index needs no bounds check).
+    fn tables(&mut self) -> Option<(&mut [u32; PAIRS], &mut [u32; PAIRS])> {
+        let (t0, t1) = self.pairs.split_at_mut(PAIRS);
+        Some((t0.try_into().ok()?, t1.try_into().ok()?))
+    }
+
+    /// The histogram of everything added since the last `finish` (or since creation); the
+    /// counts are cleared.
+    pub fn finish(&mut self, hist: &mut [u32; 256]) {
+        *hist = self.single;
+        self.single = [0; 256];
+        let (lo, hi) = self.range.get();
+        let (lo, hi) = (usize::from(lo), usize::from(hi));
+        self.range = MinMax::default();
+        let Some((t0, t1)) = self.tables() else {
+            return;
+        };
+        fold_pairs(t0, t1, lo, hi, hist);
+    }
+}
+
+/// Adds the row and column sums of the square `[lo, hi]²` of both pair tables to `hist` and
+/// clears the square. Pair (a, b) sits in row b, column a: row sums count the b's, column sums
+/// the a's. Baseline and AVX2 versions (8 counts per instruction), dispatched at run time.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn fold_pairs(
+    t0: &mut [u32; PAIRS],
+    t1: &mut [u32; PAIRS],
+    lo: usize,
+    hi: usize,
+    hist: &mut [u32; 256],
+) {
+    fold_pairs_portable(t0, t1, lo, hi, hist)
+}
+
+/// The body of [`fold_pairs`], inlined into each of its versions; called directly it is the
+/// baseline build (the tests run both).
+#[inline(always)]
+fn fold_pairs_portable(
+    t0: &mut [u32; PAIRS],
+    t1: &mut [u32; PAIRS],
+    lo: usize,
+    hi: usize,
+    hist: &mut [u32; 256],
+) {
+    let (lo, hi) = (lo.min(255), hi.min(255));
+    if lo > hi {
+        return;
+    }
+    let mut columns = [0u32; 256];
+    let cols = &mut columns[lo..=hi];
+    for b in lo..=hi {
+        let r0 = &mut t0[b * 256 + lo..=b * 256 + hi];
+        let r1 = &mut t1[b * 256 + lo..=b * 256 + hi];
+        let mut row = 0u32;
+        for ((c, p), q) in cols.iter_mut().zip(r0).zip(r1) {
+            let n = *p + *q;
+            row += n;
+            *c += n;
+            (*p, *q) = (0, 0);
+        }
+        hist[b] += row;
+    }
+    for (h, &c) in hist[lo..=hi].iter_mut().zip(cols.iter()) {
+        *h += c;
+    }
+}
+
+/// Running smallest and largest value in 32 lanes (one vectorised pass per slice; lanes are
+/// reduced only when asked).
+#[derive(Debug, Clone, Copy)]
+struct MinMax {
+    lo: [u8; 32],
+    hi: [u8; 32],
+}
+
+impl Default for MinMax {
+    fn default() -> MinMax {
+        MinMax {
+            lo: [u8::MAX; 32],
+            hi: [0; 32],
+        }
+    }
+}
+
+impl MinMax {
+    fn add(&mut self, src: &[u8]) {
+        min_max_lanes(&mut self.lo, &mut self.hi, src);
+    }
+
+    /// `(smallest, largest)` so far, `(255, 0)` if nothing was added.
+    fn get(&self) -> (u8, u8) {
+        (
+            self.lo.iter().fold(u8::MAX, |a, &b| a.min(b)),
+            self.hi.iter().fold(0, |a, &b| a.max(b)),
+        )
+    }
+}
+
+/// Lane `i` of `lo` / `hi` takes the smallest / largest of itself and the values at `i` mod 32
+/// of `src`. Baseline and AVX2 versions (32 lanes in one register), dispatched at run time.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn min_max_lanes(lo: &mut [u8; 32], hi: &mut [u8; 32], src: &[u8]) {
+    min_max_lanes_portable(lo, hi, src)
+}
+
+/// The body of [`min_max_lanes`] (see [`fold_pairs_portable`]).
+#[inline(always)]
+fn min_max_lanes_portable(lo: &mut [u8; 32], hi: &mut [u8; 32], src: &[u8]) {
+    let mut chunks = src.chunks_exact(32);
+    for c in &mut chunks {
+        for ((l, h), &v) in lo.iter_mut().zip(hi.iter_mut()).zip(c) {
+            *l = (*l).min(v);
+            *h = (*h).max(v);
+        }
+    }
+    for ((l, h), &v) in lo.iter_mut().zip(hi.iter_mut()).zip(chunks.remainder()) {
+        *l = (*l).min(v);
+        *h = (*h).max(v);
+    }
+}
+
 /// Result of [`otsu_threshold`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OtsuLevel {
@@ -221,6 +407,87 @@ mod tests {
         assert!(!o.valid);
         assert_eq!(o.level, 0.0);
         assert!(!otsu_threshold(&[0; 256], OtsuTieRule::First).valid);
+    }
+
+    #[test]
+    fn pair_histogram_equals_a_direct_count_and_clears_itself() {
+        let mut pairs = PairHistogram::default();
+        let mut state = 0x0bad_cafe_u32;
+        let mut next = |spread: u32| {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 24) % spread
+        };
+        // Frames of rows of every length class (empty, < 4, odd, multiples of 16 and not),
+        // narrow and full value ranges, flat runs (equal pairs) and the extremes 0 and 255.
+        for frame in 0..12u32 {
+            let mut want = [0u32; 256];
+            let base = (frame * 37) % 200;
+            for len in [0usize, 1, 3, 4, 5, 15, 16, 17, 33, 640, 641] {
+                let row: Vec<u8> = (0..len)
+                    .map(|i| match frame % 4 {
+                        0 => (base + next(20)) as u8,
+                        1 => next(256) as u8,
+                        2 => [0u8, 255][(i / 7) % 2],
+                        _ => base as u8,
+                    })
+                    .collect();
+                for &v in &row {
+                    want[usize::from(v)] += 1;
+                }
+                pairs.add(&row);
+            }
+            let mut got = [7u32; 256];
+            pairs.finish(&mut got);
+            assert_eq!(got, want, "frame {frame}");
+            assert!(pairs.pairs.iter().all(|&c| c == 0), "tables cleared");
+        }
+        // The baseline build of the fold, on tables filled by hand: pair (a, b) counts one a
+        // and one b; the square is cleared, counts outside it are left alone.
+        let mut t0 = vec![0u32; PAIRS];
+        let mut t1 = vec![0u32; PAIRS];
+        t0[3 + 256 * 5] = 2; // (3, 5) twice
+        t1[5 + 256 * 5] = 1; // (5, 5) once
+        t1[4 + 256 * 3] = 7; // (4, 3) seven times
+        t0[9 + 256 * 9] = 4; // outside the square [3, 5]²
+        let (a, b): (&mut [u32; PAIRS], &mut [u32; PAIRS]) = (
+            t0.as_mut_slice().try_into().unwrap(),
+            t1.as_mut_slice().try_into().unwrap(),
+        );
+        let mut h = [0u32; 256];
+        fold_pairs_portable(a, b, 3, 5, &mut h);
+        let mut want = [0u32; 256];
+        (want[3], want[4], want[5]) = (2 + 7, 7, 2 + 2);
+        assert_eq!(h, want);
+        assert_eq!(t0.iter().sum::<u32>() + t1.iter().sum::<u32>(), 4);
+        // Nothing added: all zeros.
+        let mut got = [7u32; 256];
+        pairs.finish(&mut got);
+        assert_eq!(got, [0; 256]);
+    }
+
+    #[test]
+    fn min_max_of_every_length() {
+        for len in 0..100usize {
+            let v: Vec<u8> = (0..len)
+                .map(|i| ((i * 97 + len * 13) % 251) as u8)
+                .collect();
+            let want = (
+                v.iter().copied().min().unwrap_or(u8::MAX),
+                v.iter().copied().max().unwrap_or(0),
+            );
+            let mut m = MinMax::default();
+            m.add(&v);
+            assert_eq!(m.get(), want, "len {len}");
+            // The baseline build.
+            let mut m = MinMax::default();
+            min_max_lanes_portable(&mut m.lo, &mut m.hi, &v);
+            assert_eq!(m.get(), want, "len {len} baseline");
+            // Split in two slices at every length class.
+            let mut m = MinMax::default();
+            m.add(&v[..len / 3]);
+            m.add(&v[len / 3..]);
+            assert_eq!(m.get(), want, "len {len} in two");
+        }
     }
 
     #[test]
