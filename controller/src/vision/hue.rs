@@ -455,6 +455,8 @@ mod tests {
         }
     }
 
+    type CountingRow = fn(&FrameView, usize, &mut [u8], u8, usize, &mut ChromaCount);
+
     /// The fused hue + chroma row against the two separate calls, both builds, every layout.
     #[test]
     fn hue_row_counting_equals_hue_row_and_add_row() {
@@ -465,7 +467,7 @@ mod tests {
                 x ^= x >> 7;
                 x ^= x << 17;
                 // Mostly low-chroma pixels so that both flag values occur.
-                if x % 3 == 0 {
+                if x.is_multiple_of(3) {
                     x as u8
                 } else {
                     100 + (x as u8 % 40)
@@ -506,14 +508,8 @@ mod tests {
                                     (vec![7u8; dst_len], ChromaCount::default());
                                 hue_row(&f, y, &mut want);
                                 want_count.add_row(&f, y, min_chroma, step);
-                                let builds: [fn(
-                                    &FrameView,
-                                    usize,
-                                    &mut [u8],
-                                    u8,
-                                    usize,
-                                    &mut ChromaCount,
-                                ); 2] = [hue_row_counting, hue_row_counting_portable];
+                                let builds: [CountingRow; 2] =
+                                    [hue_row_counting, hue_row_counting_portable];
                                 for build in builds {
                                     let (mut got, mut count) =
                                         (vec![7u8; dst_len], ChromaCount::default());
