@@ -36,17 +36,12 @@ pub fn track_runs(mask: &[u8], w: usize, h: usize, row_step: usize, out: &mut Ve
     loop {
         let row = &mask[y * w..(y + 1) * w];
         let mut best: Option<(f64, TrackRun)> = None; // (distance, run)
-        let mut x = 0;
+        let mut x = next_set(row, 0);
         while x < w {
-            if row[x] == 0 {
-                x += 1;
-                continue;
-            }
             let start = x;
-            while x < w && row[x] != 0 {
-                x += 1;
-            }
+            x = next_clear(row, x);
             let end = x - 1;
+            x = next_set(row, x);
             let centre = (start + end) as f64 / 2.0;
             let dist = if (start as f64) <= prev && prev <= end as f64 {
                 0.0
@@ -71,6 +66,51 @@ pub fn track_runs(mask: &[u8], w: usize, h: usize, row_step: usize, out: &mut Ve
         }
         y -= step;
     }
+}
+
+/// `0x01` in every byte.
+const ONES: u64 = 0x0101_0101_0101_0101;
+
+/// The bytes `row[x..x + 8]` as a little-endian word (byte `x` lowest), if all are in the row.
+#[inline(always)]
+fn word_at(row: &[u8], x: usize) -> Option<u64> {
+    let b: [u8; 8] = row.get(x..x + 8)?.try_into().ok()?;
+    Some(u64::from_le_bytes(b))
+}
+
+/// The first `i >= x` with `row[i] != 0`, or `row.len()`. Eight bytes per step: a word that is
+/// zero has none, else its lowest nonzero byte is the answer (change, 2026-12-13: the byte-by-byte
+/// scan cost ≈5 instructions per pixel of every sampled row, 0.16 M per 640×480 frame).
+#[inline(always)]
+fn next_set(row: &[u8], mut x: usize) -> usize {
+    while let Some(v) = word_at(row, x) {
+        if v != 0 {
+            return x + (v.trailing_zeros() / 8) as usize;
+        }
+        x += 8;
+    }
+    while x < row.len() && row[x] == 0 {
+        x += 1;
+    }
+    x
+}
+
+/// The first `i >= x` with `row[i] == 0`, or `row.len()`. Eight bytes per step:
+/// `(v − 0x01…) & !v & 0x80…` flags the zero bytes of `v`; a borrow can only falsely flag bytes
+/// above a real zero byte, so the lowest flag is exactly the first zero byte.
+#[inline(always)]
+fn next_clear(row: &[u8], mut x: usize) -> usize {
+    while let Some(v) = word_at(row, x) {
+        let zeros = v.wrapping_sub(ONES) & !v & (ONES << 7);
+        if zeros != 0 {
+            return x + (zeros.trailing_zeros() / 8) as usize;
+        }
+        x += 8;
+    }
+    while x < row.len() && row[x] != 0 {
+        x += 1;
+    }
+    x
 }
 
 /// Track line fitted to ground points.
@@ -218,6 +258,126 @@ pub fn fit_track(ground: &[Point2]) -> Option<TrackLine> {
 mod tests {
     use super::*;
     use crate::vision::camera::{Distortion, Intrinsics, Mounting};
+
+    /// The byte-by-byte scans the word-wise ones replace.
+    fn next_set_bytewise(row: &[u8], x: usize) -> usize {
+        (x..row.len()).find(|&i| row[i] != 0).unwrap_or(row.len())
+    }
+    fn next_clear_bytewise(row: &[u8], x: usize) -> usize {
+        (x..row.len()).find(|&i| row[i] == 0).unwrap_or(row.len())
+    }
+
+    #[test]
+    fn word_scans_equal_byte_scans() {
+        // Rows of every length around the word size, runs of all lengths, nonzero bytes of every
+        // kind (0x01, 0x80, 0xff: the borrow trick must not be fooled), from every start.
+        let mut state = 0x1357_9bdf_u32;
+        for len in 0..40usize {
+            for density in [0u32, 30, 128, 220, 256] {
+                let row: Vec<u8> = (0..len)
+                    .map(|_| {
+                        state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                        if (state >> 24) < density {
+                            [1u8, 0x80, 0xff, 0x7f, 2][(state % 5) as usize]
+                        } else {
+                            0
+                        }
+                    })
+                    .collect();
+                for x in 0..=len + 1 {
+                    let x = x.min(len);
+                    assert_eq!(next_set(&row, x), next_set_bytewise(&row, x), "{row:?} {x}");
+                    assert_eq!(
+                        next_clear(&row, x),
+                        next_clear_bytewise(&row, x),
+                        "{row:?} {x}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// `track_runs` as it was written before the word-wise scans (byte by byte).
+    fn track_runs_bytewise(mask: &[u8], w: usize, h: usize, step: usize) -> Vec<TrackRun> {
+        let mut out = Vec::new();
+        let mut prev = (w as f64 - 1.0) / 2.0;
+        let mut y = h - 1;
+        loop {
+            let row = &mask[y * w..(y + 1) * w];
+            let mut best: Option<(f64, TrackRun)> = None;
+            let mut x = 0;
+            while x < w {
+                if row[x] == 0 {
+                    x += 1;
+                    continue;
+                }
+                let start = x;
+                while x < w && row[x] != 0 {
+                    x += 1;
+                }
+                let end = x - 1;
+                let centre = (start + end) as f64 / 2.0;
+                let inside = (start as f64) <= prev && prev <= end as f64;
+                let dist = if inside { 0.0 } else { (centre - prev).abs() };
+                if best.is_none_or(|(d, _)| dist < d) {
+                    best = Some((
+                        dist,
+                        TrackRun {
+                            v: y as f64,
+                            start,
+                            end,
+                        },
+                    ));
+                }
+            }
+            if let Some((_, run)) = best {
+                out.push(run);
+                prev = (run.start + run.end) as f64 / 2.0;
+            }
+            if y < step {
+                break;
+            }
+            y -= step;
+        }
+        out
+    }
+
+    #[test]
+    fn track_runs_equal_the_bytewise_walk() {
+        let mut state = 0x2468_ace0_u32;
+        let mut out = Vec::new();
+        for &(w, h) in &[
+            (1usize, 1usize),
+            (7, 5),
+            (8, 3),
+            (9, 9),
+            (64, 20),
+            (100, 31),
+            (640, 12),
+        ] {
+            for density in [40u32, 160, 250] {
+                // Horizontal runs: a pixel copies its left neighbour most of the time.
+                let mut mask = vec![0u8; w * h];
+                for i in 0..w * h {
+                    state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    let keep = i % w > 0 && (state >> 28) < 13;
+                    mask[i] = if keep {
+                        mask[i - 1]
+                    } else {
+                        u8::from((state >> 24) < density) * [1u8, 0xff, 0x80][(state % 3) as usize]
+                    };
+                }
+                for step in [1usize, 3, 10] {
+                    track_runs(&mask, w, h, step, &mut out);
+                    assert_eq!(
+                        out,
+                        track_runs_bytewise(&mask, w, h, step),
+                        "{w}x{h} {density} {step}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn centre_line_follows_the_run_under_the_previous_centre() {
