@@ -311,6 +311,19 @@ pub fn otsu_threshold(hist: &[u32; 256], tie: OtsuTieRule) -> OtsuLevel {
 /// `src <= cut` (MATLAB `imbinarize` keeps values strictly above the level).
 pub fn binarize(src: &[u8], cut: u8, above: bool, dst: &mut Vec<u8>) {
     dst.resize(src.len(), 0);
+    binarize_into(src, cut, above, dst);
+}
+
+/// The loops of [`binarize`] over `dst.len().min(src.len())` values; baseline and AVX2 versions
+/// (32 values per instruction), dispatched at run time.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn binarize_into(src: &[u8], cut: u8, above: bool, dst: &mut [u8]) {
+    binarize_into_portable(src, cut, above, dst)
+}
+
+/// The body of [`binarize_into`] (see [`fold_pairs_portable`]).
+#[inline(always)]
+fn binarize_into_portable(src: &[u8], cut: u8, above: bool, dst: &mut [u8]) {
     if above {
         for (d, &s) in dst.iter_mut().zip(src) {
             *d = u8::from(s > cut);
@@ -515,6 +528,18 @@ mod tests {
         assert_eq!(d, vec![0, 0, 1, 1]);
         binarize(&[1, 5, 6, 9], 5, false, &mut d);
         assert_eq!(d, vec![1, 1, 0, 0]);
+        // The baseline build against the definition, every cut, both polarities, odd lengths.
+        let all: Vec<u8> = (0..=255u8).chain(0..=70).collect();
+        for cut in 0..=255u8 {
+            for above in [true, false] {
+                let want: Vec<u8> = all.iter().map(|&v| u8::from((v > cut) == above)).collect();
+                let mut got = vec![9u8; all.len()];
+                binarize_into_portable(&all, cut, above, &mut got);
+                assert_eq!(got, want, "cut {cut} above {above}");
+                binarize(&all, cut, above, &mut d);
+                assert_eq!(d, want, "cut {cut} above {above}");
+            }
+        }
         // Bottom-centre vote on a 3x2 frame, bottom row 9 9 9 -> above.
         assert!(bottom_centre_is_above(&[0, 0, 0, 9, 9, 9], 3, 2, 5));
         assert!(!bottom_centre_is_above(&[9, 9, 9, 0, 0, 0], 3, 2, 5));
