@@ -13,7 +13,7 @@ use agrinav_controller::vision::PixelFormat;
 use agrinav_controller::vision::erosion::{ErosionScratch, erode_diamond};
 use agrinav_controller::vision::hue::hue_plane;
 use agrinav_controller::vision::mean_filter::{MeanScratch, mean_filter};
-use agrinav_controller::vision::otsu::{binarize, histogram, otsu_threshold};
+use agrinav_controller::vision::otsu::{PairHistogram, binarize, histogram, otsu_threshold};
 use cpu_time::ThreadTime;
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -94,9 +94,20 @@ fn main() {
             mean_filter(black_box(&hue), w, h, win, &mut mean, &mut scratch)
         });
         let mut cut = 0;
+        // The pipeline's histogram (pairs of values, row by row as the mean filter hands them
+        // over), checked against the plain one first.
+        let mut pairs = PairHistogram::default();
+        let (mut plain, mut paired) = ([0u32; 256], [0u32; 256]);
+        histogram(&mean, &mut plain);
+        mean.chunks_exact(w).for_each(|row| pairs.add(row));
+        pairs.finish(&mut paired);
+        assert_eq!(plain, paired, "pair histogram differs from the plain one");
         let t_otsu = median_ms(iters, || {
             let mut hist = [0u32; 256];
-            histogram(black_box(&mean), &mut hist);
+            for row in black_box(&mean).chunks_exact(w) {
+                pairs.add(row);
+            }
+            pairs.finish(&mut hist);
             cut = otsu_threshold(&hist, OtsuTieRule::First).cut;
             binarize(&mean, cut, true, &mut bin);
         });
