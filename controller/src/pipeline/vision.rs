@@ -8,7 +8,7 @@
 use crate::Config;
 use crate::math::Point2;
 use crate::vision::camera::{CameraModel, UndistortMap};
-use crate::vision::erosion::{ErosionScratch, erode_diamond};
+use crate::vision::erosion::{ErosionScratch, erode_binary_diamond};
 use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
 use crate::vision::hue::{ChromaCount, hue_row_counting};
@@ -381,7 +381,8 @@ impl VisionPipeline {
             // No split exists: nothing is track.
             self.binary.fill(0);
         }
-        let track_pixels = erode_diamond(
+        // `binarize` writes 0/1: the packing can read bit 0 as it is.
+        let track_pixels = erode_binary_diamond(
             &self.binary,
             w,
             h,

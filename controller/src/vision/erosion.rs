@@ -76,14 +76,30 @@ pub fn erode_diamond(
     dst: &mut Vec<u8>,
     scratch: &mut ErosionScratch,
 ) -> u64 {
-    erode_diamond_with(cross_step, mask, w, h, r, dst, scratch)
+    erode_diamond_with::<true>(cross_step, mask, w, h, r, dst, scratch)
+}
+
+/// [`erode_diamond`] of a mask whose bytes are all 0 or 1 (what [`super::otsu::binarize`]
+/// writes): the packing then reads bit 0 of each byte as it is, without first mapping nonzero
+/// bytes to 1 (a pass over a 64-byte copy of every word's pixels; ≈0.08 M instructions per
+/// 640×480 frame). Other byte values count by their bit 0 (2 is unset, 3 is set); no panic.
+pub fn erode_binary_diamond(
+    mask: &[u8],
+    w: usize,
+    h: usize,
+    r: u32,
+    dst: &mut Vec<u8>,
+    scratch: &mut ErosionScratch,
+) -> u64 {
+    erode_diamond_with::<false>(cross_step, mask, w, h, r, dst, scratch)
 }
 
 /// A cross step: `(cur, next, words, h, pad)`.
 type CrossStep = fn(&[u64], &mut [u64], usize, usize, u64);
 
-/// [`erode_diamond`] with the given build of the cross step.
-fn erode_diamond_with(
+/// [`erode_diamond`] (`NONZERO`: any nonzero byte is set) or [`erode_binary_diamond`] (bit 0
+/// decides) with the given build of the cross step.
+fn erode_diamond_with<const NONZERO: bool>(
     cross_step: CrossStep,
     mask: &[u8],
     w: usize,
@@ -114,7 +130,7 @@ fn erode_diamond_with(
         }
         scratch.dims = (w, h);
     }
-    pack(&mask[..n], w, h, stride, pad, &mut scratch.cur);
+    pack::<NONZERO>(&mask[..n], w, h, stride, pad, &mut scratch.cur);
     let steps = (r as usize).min(w + h);
     for _ in 0..steps {
         cross_step(&scratch.cur, &mut scratch.next, words, h, pad);
@@ -124,19 +140,32 @@ fn erode_diamond_with(
 }
 
 /// Packs `mask` (nonzero = set) into the data words of `plane` (row y at `(y + 1)·stride + 1`),
-/// bit j of word i being pixel `64 i + j`; bits past the width are set.
-fn pack(mask: &[u8], w: usize, h: usize, stride: usize, pad: u64, plane: &mut [u64]) {
+/// bit j of word i being pixel `64 i + j`; bits past the width are set. With `NONZERO = false`
+/// a byte's bit 0 is its value (the mask is 0/1).
+fn pack<const NONZERO: bool>(
+    mask: &[u8],
+    w: usize,
+    h: usize,
+    stride: usize,
+    pad: u64,
+    plane: &mut [u64],
+) {
     let words = w.div_ceil(64);
     for y in 0..h {
         let src = &mask[y * w..(y + 1) * w];
         let out = &mut plane[(y + 1) * stride + 1..(y + 1) * stride + 1 + words];
         let mut chunks = src.chunks_exact(64);
         for (o, c) in out.iter_mut().zip(&mut chunks) {
-            // Nonzero -> 1 first, 16 bytes per instruction.
             let mut ones = [0u8; 64];
-            for (t, &m) in ones.iter_mut().zip(c) {
-                *t = m.min(1);
-            }
+            let ones: &[u8] = if NONZERO {
+                // Nonzero -> 1 first, 16 bytes per instruction.
+                for (t, &m) in ones.iter_mut().zip(c) {
+                    *t = m.min(1);
+                }
+                &ones
+            } else {
+                c
+            };
             let mut word = 0u64;
             for (k, b) in ones.chunks_exact(8).enumerate() {
                 let v = u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
@@ -148,7 +177,8 @@ fn pack(mask: &[u8], w: usize, h: usize, stride: usize, pad: u64, plane: &mut [u
         if !rest.is_empty() {
             let mut word = pad;
             for (j, &m) in rest.iter().enumerate() {
-                word |= u64::from(m != 0) << j;
+                let set = if NONZERO { m != 0 } else { m & 1 != 0 };
+                word |= u64::from(set) << j;
             }
             out[words - 1] = word;
         }
@@ -305,13 +335,59 @@ mod tests {
             seed += 1;
             let m = random_mask(w, h, 240, seed);
             for step in builds {
-                let count = erode_diamond_with(step, &m, w, h, r, &mut d, &mut s);
+                let count = erode_diamond_with::<true>(step, &m, w, h, r, &mut d, &mut s);
                 let (mut fresh, mut fs) = (Vec::new(), ErosionScratch::default());
-                let want = erode_diamond_with(step, &m, w, h, r, &mut fresh, &mut fs);
+                let want = erode_diamond_with::<true>(step, &m, w, h, r, &mut fresh, &mut fs);
                 assert_eq!((count, &d), (want, &fresh), "{w}x{h} r={r}");
                 assert_eq!(d, naive(&m, w, h, i64::from(r)), "{w}x{h} r={r}");
             }
         }
+    }
+
+    #[test]
+    fn binary_masks_erode_the_same_through_either_entry() {
+        // 0/1 masks: the bit-0 packing equals the nonzero one (and the definition), both
+        // builds of the cross step, widths around the word size; other bytes go by bit 0.
+        let (mut d, mut e, mut s) = (Vec::new(), Vec::new(), ErosionScratch::default());
+        let mut seed = 90;
+        for &(w, h) in &[
+            (1usize, 1usize),
+            (63, 4),
+            (64, 3),
+            (65, 5),
+            (130, 6),
+            (200, 2),
+        ] {
+            for density in [250u64, 200, 40] {
+                seed += 1;
+                let m: Vec<u8> = random_mask(w, h, density, seed)
+                    .iter()
+                    .map(|&v| v.min(1))
+                    .collect();
+                for r in [0u32, 1, 3, 7] {
+                    let want = naive(&m, w, h, i64::from(r));
+                    let builds: [CrossStep; 2] = [cross_step, cross_step_portable];
+                    for step in builds {
+                        let count = erode_diamond_with::<false>(step, &m, w, h, r, &mut d, &mut s);
+                        assert_eq!(d, want, "{w}x{h} density {density} r={r}");
+                        assert_eq!(count, want.iter().map(|&v| u64::from(v)).sum::<u64>());
+                    }
+                    erode_binary_diamond(&m, w, h, r, &mut e, &mut s);
+                    assert_eq!(e, want);
+                }
+            }
+        }
+        // Bit 0 decides for other bytes: 2 and 0xfe are unset, 3 and 0xff set.
+        let m = [3u8, 2, 0xff, 0xfe, 1, 0, 3, 3, 2];
+        erode_binary_diamond(&m, 9, 1, 0, &mut e, &mut s);
+        assert_eq!(e, vec![1, 0, 1, 0, 1, 0, 1, 1, 0]);
+        let long: Vec<u8> = (0..130).map(|i| [3u8, 2][i % 2]).collect();
+        erode_binary_diamond(&long, 130, 1, 0, &mut e, &mut s);
+        let want: Vec<u8> = (0..130).map(|i| [1u8, 0][i % 2]).collect();
+        assert_eq!(e, want);
+        // Too short a mask: empty result, as erode_diamond.
+        assert_eq!(erode_binary_diamond(&[1; 5], 3, 2, 1, &mut e, &mut s), 0);
+        assert!(e.is_empty());
     }
 
     /// xorshift bytes, `density` of 256 set (set values vary: any nonzero byte counts).
@@ -353,7 +429,7 @@ mod tests {
                     // The dispatched build (AVX2 on AVX2 CPUs) and the baseline build.
                     let builds: [CrossStep; 2] = [cross_step, cross_step_portable];
                     for step in builds {
-                        let count = erode_diamond_with(step, &m, w, h, r, &mut d, &mut s);
+                        let count = erode_diamond_with::<true>(step, &m, w, h, r, &mut d, &mut s);
                         assert_eq!(d, want, "{w}x{h} density {density} r={r}");
                         assert_eq!(count, want.iter().map(|&v| u64::from(v)).sum::<u64>());
                     }
