@@ -728,6 +728,60 @@ mod tests {
         ));
     }
 
+    /// The fused pipeline (hue and chroma in one row loop, rows streamed into the mean filter,
+    /// the pair histogram, 0/1 erosion) against the stages one by one through their plain entry
+    /// points, on clean, noisy and odd-sized frames, frame after frame through one pipeline.
+    #[test]
+    fn fused_stages_equal_the_plain_stage_functions() {
+        use crate::vision::erosion::erode_diamond;
+        use crate::vision::hue::{chromatic_fraction, hue_plane};
+        use crate::vision::mean_filter::mean_filter;
+        use crate::vision::otsu::histogram;
+        let cfg = Config::default();
+        let mut p = VisionPipeline::new(&cfg);
+        let mut x = 0x5eed_u64;
+        for (w, h, offset, noise) in [
+            (160u32, 120u32, 0.0, 0u8),
+            (160, 120, 0.05, 40),
+            (97, 61, -0.04, 90),
+            (200, 150, 0.1, 255),
+            (160, 120, 0.02, 20),
+        ] {
+            let mut img = render(w, h, offset, 0.1, 1.0);
+            for v in &mut img {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                *v = v.wrapping_add((x as u8) % noise.max(1));
+            }
+            let frame = packed_frame(w, h, PixelFormat::Rgb8, &img);
+            let o = p.process(&frame).unwrap().clone();
+            let (w, h) = (w as usize, h as usize);
+            let (mut hue, mut mean, mut bin, mut ero) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            hue_plane(&frame, &mut hue).unwrap();
+            let win = cfg.vision.mean_window_for(w as u32, h as u32) as usize;
+            mean_filter(&hue, w, h, win, &mut mean, &mut MeanScratch::default());
+            let mut hist = [0u32; 256];
+            histogram(&mean, &mut hist);
+            let otsu = otsu_threshold(&hist, cfg.vision.otsu_tie);
+            binarize(&mean, otsu.cut, o.track_above, &mut bin);
+            if !otsu.valid {
+                bin.fill(0);
+            }
+            let r = cfg.vision.diamond_radius_for(w as u32, h as u32);
+            let count = erode_diamond(&bin, w, h, r, &mut ero, &mut ErosionScratch::default());
+            assert_eq!(p.hue_plane(), &hue[..], "hue {w}x{h}");
+            assert_eq!(p.mean_plane(), &mean[..], "mean {w}x{h}");
+            assert_eq!(p.binary_mask(), &bin[..], "binary {w}x{h}");
+            assert_eq!(p.eroded_mask(), &ero[..], "eroded {w}x{h}");
+            assert_eq!((o.hue_threshold, o.track_pixels), (otsu.level, count));
+            let washed = chromatic_fraction(&frame, cfg.vision.min_chroma, CHROMA_SAMPLE_STEP)
+                < cfg.vision.min_chromatic_fraction;
+            assert_eq!(o.status == TrackStatus::WashedOut, washed && otsu.valid);
+        }
+    }
+
     #[test]
     fn buffers_are_reused_and_results_deterministic() {
         let (w, h) = (96u32, 78u32);
