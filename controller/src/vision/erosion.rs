@@ -345,39 +345,10 @@ mod tests {
     }
 
     #[test]
-    fn binary_masks_erode_the_same_through_either_entry() {
-        // 0/1 masks: the bit-0 packing equals the nonzero one (and the definition), both
-        // builds of the cross step, widths around the word size; other bytes go by bit 0.
-        let (mut d, mut e, mut s) = (Vec::new(), Vec::new(), ErosionScratch::default());
-        let mut seed = 90;
-        for &(w, h) in &[
-            (1usize, 1usize),
-            (63, 4),
-            (64, 3),
-            (65, 5),
-            (130, 6),
-            (200, 2),
-        ] {
-            for density in [250u64, 200, 40] {
-                seed += 1;
-                let m: Vec<u8> = random_mask(w, h, density, seed)
-                    .iter()
-                    .map(|&v| v.min(1))
-                    .collect();
-                for r in [0u32, 1, 3, 7] {
-                    let want = naive(&m, w, h, i64::from(r));
-                    let builds: [CrossStep; 2] = [cross_step, cross_step_portable];
-                    for step in builds {
-                        let count = erode_diamond_with::<false>(step, &m, w, h, r, &mut d, &mut s);
-                        assert_eq!(d, want, "{w}x{h} density {density} r={r}");
-                        assert_eq!(count, want.iter().map(|&v| u64::from(v)).sum::<u64>());
-                    }
-                    erode_binary_diamond(&m, w, h, r, &mut e, &mut s);
-                    assert_eq!(e, want);
-                }
-            }
-        }
-        // Bit 0 decides for other bytes: 2 and 0xfe are unset, 3 and 0xff set.
+    fn binary_entry_goes_by_bit_0() {
+        // 0/1 masks are checked against the definition with the others (below); other bytes
+        // go by bit 0: 2 and 0xfe are unset, 3 and 0xff set, in a partial and a whole word.
+        let (mut e, mut s) = (Vec::new(), ErosionScratch::default());
         let m = [3u8, 2, 0xff, 0xfe, 1, 0, 3, 3, 2];
         erode_binary_diamond(&m, 9, 1, 0, &mut e, &mut s);
         assert_eq!(e, vec![1, 0, 1, 0, 1, 0, 1, 1, 0]);
@@ -414,16 +385,20 @@ mod tests {
         let (mut d, mut s) = (Vec::new(), ErosionScratch::default());
         let mut seed = 7;
         for &(w, h) in &[
-            (63usize, 5usize),
+            (1usize, 1usize),
+            (63, 5),
             (64, 4),
             (65, 6),
             (127, 3),
             (128, 2),
             (130, 7),
+            (200, 2),
         ] {
-            for density in [250u64, 254, 200] {
+            for density in [250u64, 254, 200, 40] {
                 seed += 1;
                 let m = random_mask(w, h, density, seed);
+                // The same mask as 0/1 bytes, for the bit-0 packing of `erode_binary_diamond`.
+                let m01: Vec<u8> = m.iter().map(|&v| v.min(1)).collect();
                 for r in [0u32, 1, 2, 3, 6, 9] {
                     let want = naive(&m, w, h, i64::from(r));
                     // The dispatched build (AVX2 on AVX2 CPUs) and the baseline build.
@@ -431,6 +406,10 @@ mod tests {
                     for step in builds {
                         let count = erode_diamond_with::<true>(step, &m, w, h, r, &mut d, &mut s);
                         assert_eq!(d, want, "{w}x{h} density {density} r={r}");
+                        assert_eq!(count, want.iter().map(|&v| u64::from(v)).sum::<u64>());
+                        let count =
+                            erode_diamond_with::<false>(step, &m01, w, h, r, &mut d, &mut s);
+                        assert_eq!(d, want, "0/1 {w}x{h} density {density} r={r}");
                         assert_eq!(count, want.iter().map(|&v| u64::from(v)).sum::<u64>());
                     }
                 }

@@ -455,71 +455,94 @@ mod tests {
         }
     }
 
-    type CountingRow = fn(&FrameView, usize, &mut [u8], u8, usize, &mut ChromaCount);
-
-    /// The fused hue + chroma row against the two separate calls, both builds, every layout.
-    #[test]
-    fn hue_row_counting_equals_hue_row_and_add_row() {
-        let mut x = 0x9e37_79b9_7f4a_7c15u64;
-        let data: Vec<u8> = (0..40_000)
+    /// `n` bytes `map(x)` of a xorshift sequence from `seed`.
+    fn xorshift_bytes(n: usize, seed: u64, map: impl Fn(u64) -> u8) -> Vec<u8> {
+        let mut x = seed;
+        (0..n)
             .map(|_| {
                 x ^= x << 13;
                 x ^= x >> 7;
                 x ^= x << 17;
-                // Mostly low-chroma pixels so that both flag values occur.
-                if x.is_multiple_of(3) {
-                    x as u8
-                } else {
-                    100 + (x as u8 % 40)
-                }
+                map(x)
             })
-            .collect();
-        for format in [
+            .collect()
+    }
+
+    /// Frames over `data` in every colour layout (and gray with `gray`) for each `(w, h, pad)`:
+    /// rows `w·bpp + pad` bytes apart, the last row without its padding.
+    fn every_layout<'a>(
+        data: &'a [u8],
+        sizes: &[(usize, usize, usize)],
+        gray: bool,
+    ) -> Vec<FrameView<'a>> {
+        let formats = [
             PixelFormat::Gray8,
             PixelFormat::Rgb8,
             PixelFormat::Bgr8,
             PixelFormat::Rgba8,
             PixelFormat::Bgra8,
-        ] {
+        ];
+        let mut out = Vec::new();
+        for &format in &formats[usize::from(!gray)..] {
             let bpp = format.bytes_per_pixel();
-            for (w, h, pad) in [
-                (23usize, 7usize, 0usize),
-                (1, 3, 2),
-                (256, 2, 0),
-                (257, 3, 5),
-                (640, 4, 0),
-                (700, 2, 1),
-            ] {
+            for &(w, h, pad) in sizes {
                 let stride = w * bpp + pad;
-                let f = FrameView {
+                out.push(FrameView {
                     stamp_us: 0,
                     width: w as u32,
                     height: h as u32,
                     stride_bytes: stride,
                     format,
                     data: &data[..stride * (h - 1) + w * bpp],
-                };
-                for step in [0usize, 1, 3, 4, 300] {
-                    for min_chroma in [0u8, 24, 200, 255] {
-                        for y in 0..h + 1 {
-                            // y = h is outside the data; a short dst takes the two calls.
-                            for dst_len in [w, w.saturating_sub(1)] {
-                                let (mut want, mut want_count) =
+                });
+            }
+        }
+        out
+    }
+
+    type CountingRow = fn(&FrameView, usize, &mut [u8], u8, usize, &mut ChromaCount);
+
+    /// The fused hue + chroma row against the two separate calls, both builds, every layout.
+    #[test]
+    fn hue_row_counting_equals_hue_row_and_add_row() {
+        // Mostly low-chroma pixels so that both flag values occur.
+        let data = xorshift_bytes(40_000, 0x9e37_79b9_7f4a_7c15, |x| {
+            if x.is_multiple_of(3) {
+                x as u8
+            } else {
+                100 + (x as u8 % 40)
+            }
+        });
+        let sizes = [
+            (23, 7, 0),
+            (1, 3, 2),
+            (256, 2, 0),
+            (257, 3, 5),
+            (640, 4, 0),
+            (700, 2, 1),
+        ];
+        for f in every_layout(&data, &sizes, true) {
+            let (w, h, format) = (f.width as usize, f.height as usize, f.format);
+            for step in [0usize, 1, 3, 4, 300] {
+                for min_chroma in [0u8, 24, 200, 255] {
+                    for y in 0..h + 1 {
+                        // y = h is outside the data; a short dst takes the two calls.
+                        for dst_len in [w, w.saturating_sub(1)] {
+                            let (mut want, mut want_count) =
+                                (vec![7u8; dst_len], ChromaCount::default());
+                            hue_row(&f, y, &mut want);
+                            want_count.add_row(&f, y, min_chroma, step);
+                            let builds: [CountingRow; 2] =
+                                [hue_row_counting, hue_row_counting_portable];
+                            for build in builds {
+                                let (mut got, mut count) =
                                     (vec![7u8; dst_len], ChromaCount::default());
-                                hue_row(&f, y, &mut want);
-                                want_count.add_row(&f, y, min_chroma, step);
-                                let builds: [CountingRow; 2] =
-                                    [hue_row_counting, hue_row_counting_portable];
-                                for build in builds {
-                                    let (mut got, mut count) =
-                                        (vec![7u8; dst_len], ChromaCount::default());
-                                    build(&f, y, &mut got, min_chroma, step, &mut count);
-                                    assert_eq!(
-                                        (&got, count),
-                                        (&want, want_count),
-                                        "{format:?} {w}x{h} y {y} step {step} min {min_chroma} dst {dst_len}"
-                                    );
-                                }
+                                build(&f, y, &mut got, min_chroma, step, &mut count);
+                                assert_eq!(
+                                    (&got, count),
+                                    (&want, want_count),
+                                    "{format:?} {w}x{h} y {y} step {step} min {min_chroma} dst {dst_len}"
+                                );
                             }
                         }
                     }
@@ -583,52 +606,25 @@ mod tests {
 
     #[test]
     fn chromatic_fraction_matches_a_direct_count_on_every_layout() {
-        let mut x = 0x2545_f491_4f6c_dd1du64;
-        let data: Vec<u8> = (0..4000)
-            .map(|_| {
-                x ^= x << 13;
-                x ^= x >> 7;
-                x ^= x << 17;
-                x as u8
-            })
-            .collect();
-        for format in [
-            PixelFormat::Rgb8,
-            PixelFormat::Bgr8,
-            PixelFormat::Rgba8,
-            PixelFormat::Bgra8,
-        ] {
-            let bpp = format.bytes_per_pixel();
-            for (w, h, pad) in [
-                (23usize, 17usize, 0usize),
-                (5, 9, 3),
-                (1, 1, 0),
-                (300, 3, 1),
-            ] {
-                let stride = w * bpp + pad;
-                let f = FrameView {
-                    stamp_us: 0,
-                    width: w as u32,
-                    height: h as u32,
-                    stride_bytes: stride,
-                    format,
-                    data: &data[..stride * h],
-                };
-                for step in 1..=5 {
-                    for min_chroma in [0u8, 40, 128, 255] {
-                        let (mut n, mut c) = (0u32, 0u32);
-                        for y in (0..h).step_by(step) {
-                            for xx in (0..w).step_by(step) {
-                                let p = &data[y * stride + xx * bpp..][..3];
-                                let hi = p.iter().max().unwrap();
-                                let lo = p.iter().min().unwrap();
-                                n += 1;
-                                c += u32::from(hi - lo >= min_chroma);
-                            }
+        let data = xorshift_bytes(4000, 0x2545_f491_4f6c_dd1d, |x| x as u8);
+        let sizes = [(23, 17, 0), (5, 9, 3), (1, 1, 0), (300, 3, 1)];
+        for f in every_layout(&data, &sizes, false) {
+            let (w, h) = (f.width as usize, f.height as usize);
+            let (bpp, stride) = (f.format.bytes_per_pixel(), f.stride_bytes);
+            for step in 1..=5 {
+                for min_chroma in [0u8, 40, 128, 255] {
+                    let (mut n, mut c) = (0u32, 0u32);
+                    for y in (0..h).step_by(step) {
+                        for xx in (0..w).step_by(step) {
+                            let p = &data[y * stride + xx * bpp..][..3];
+                            let hi = p.iter().max().unwrap();
+                            let lo = p.iter().min().unwrap();
+                            n += 1;
+                            c += u32::from(hi - lo >= min_chroma);
                         }
-                        let want = f64::from(c) / f64::from(n);
-                        assert_eq!(chromatic_fraction(&f, min_chroma, step), want);
                     }
+                    let want = f64::from(c) / f64::from(n);
+                    assert_eq!(chromatic_fraction(&f, min_chroma, step), want);
                 }
             }
         }

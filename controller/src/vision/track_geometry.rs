@@ -297,47 +297,31 @@ mod tests {
         }
     }
 
-    /// `track_runs` as it was written before the word-wise scans (byte by byte).
+    /// `track_runs` by its definition, byte by byte: every run of set bytes of the row, the one
+    /// holding the previous centre or else with the nearest centre, the first of equals.
     fn track_runs_bytewise(mask: &[u8], w: usize, h: usize, step: usize) -> Vec<TrackRun> {
         let mut out = Vec::new();
         let mut prev = (w as f64 - 1.0) / 2.0;
-        let mut y = h - 1;
-        loop {
+        for y in (0..h).rev().step_by(step) {
             let row = &mask[y * w..(y + 1) * w];
-            let mut best: Option<(f64, TrackRun)> = None;
-            let mut x = 0;
-            while x < w {
-                if row[x] == 0 {
-                    x += 1;
-                    continue;
+            let starts = (0..w).filter(|&x| row[x] != 0 && (x == 0 || row[x - 1] == 0));
+            let runs = starts.map(|s| (s, (s..w).take_while(|&x| row[x] != 0).count() + s - 1));
+            let dist = |&(s, e): &(usize, usize)| {
+                let inside = s as f64 <= prev && prev <= e as f64;
+                if inside {
+                    0.0
+                } else {
+                    ((s + e) as f64 / 2.0 - prev).abs()
                 }
-                let start = x;
-                while x < w && row[x] != 0 {
-                    x += 1;
-                }
-                let end = x - 1;
-                let centre = (start + end) as f64 / 2.0;
-                let inside = (start as f64) <= prev && prev <= end as f64;
-                let dist = if inside { 0.0 } else { (centre - prev).abs() };
-                if best.is_none_or(|(d, _)| dist < d) {
-                    best = Some((
-                        dist,
-                        TrackRun {
-                            v: y as f64,
-                            start,
-                            end,
-                        },
-                    ));
-                }
+            };
+            if let Some((start, end)) = runs.min_by(|a, b| dist(a).total_cmp(&dist(b))) {
+                out.push(TrackRun {
+                    v: y as f64,
+                    start,
+                    end,
+                });
+                prev = (start + end) as f64 / 2.0;
             }
-            if let Some((_, run)) = best {
-                out.push(run);
-                prev = (run.start + run.end) as f64 / 2.0;
-            }
-            if y < step {
-                break;
-            }
-            y -= step;
         }
         out
     }
