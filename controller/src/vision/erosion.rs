@@ -242,6 +242,12 @@ fn unpack(plane: &[u64], w: usize, h: usize, stride: usize, pad: u64, dst: &mut 
         let mut chunks = out.chunks_exact_mut(64);
         for (c, &word) in (&mut chunks).zip(src) {
             count += u64::from(word.count_ones());
+            // Most words lie inside the ground or the track: 64 equal bytes, stored whole
+            // (a few vector stores instead of 8 table look-ups).
+            if let (0 | u64::MAX, Ok(c)) = (word, <&mut [u8; 64]>::try_from(&mut *c)) {
+                *c = [(word & 1) as u8; 64];
+                continue;
+            }
             for (k, o) in c.chunks_exact_mut(8).enumerate() {
                 o.copy_from_slice(&SPREAD[((word >> (8 * k)) & 0xff) as usize].to_le_bytes());
             }
