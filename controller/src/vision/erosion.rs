@@ -24,7 +24,8 @@
 //! (frame columns included, restored afterwards) instead of one 10-word loop per row, and the
 //! bit planes keep their all-ones frame between calls. Callgrind, 640×480, R = 10 (the `orchard`
 //! co-simulation): erosion 1.39 M -> 0.91 M instructions per frame (the 10 cross steps 0.62 M ->
-//! 0.28 M, the per-call memset of both planes 0.10 M -> 0).
+//! 0.28 M, the per-call memset of both planes 0.10 M -> 0); then 0.79 M with the 0/1 packing of
+//! [`erode_binary_diamond`] and all-0 / all-1 words unpacked as 64 equal bytes.
 
 /// Reusable scratch of [`erode_diamond`]: two bit planes, `(h + 2)` rows of `words + 2` words,
 /// with a frame of all-ones words (the outside counts as set) around the data.
