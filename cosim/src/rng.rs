@@ -68,6 +68,7 @@ const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// SplitMix64's output function (Stafford's "Mix13"): a bijection of 64-bit words with full
 /// avalanche.
+#[inline(always)]
 fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -108,10 +109,44 @@ impl CounterRng {
     /// on every platform, and costs less than half as much. Both agree with libm to within
     /// a few 1e-16 (tests), far below the 1 mm the LiDAR model rounds ranges to.
     pub fn gaussian(&self, counter: u64) -> f64 {
-        let b = self.bits(counter);
-        let u1 = ((b >> 32) + 1) as f64 * (1.0 / (1u64 << 32) as f64);
-        (-2.0 * ln_unit(u1)).sqrt() * cos_turn(b as u32)
+        gaussian_of(self.key, counter)
     }
+
+    /// `out[k] = self.gaussian(counters[k])` for every k (the shorter length of the two), the
+    /// same values; the loop vectorises, and an AVX2 build of it is picked at run time.
+    pub fn gaussians(&self, counters: &[u64], out: &mut [f64]) {
+        gaussians_into(self.key, counters, out);
+    }
+}
+
+/// [`CounterRng::gaussians`]' loop: one portable body, built for the baseline and for AVX2.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn gaussians_into(key: u64, counters: &[u64], out: &mut [f64]) {
+    gaussians_portable(key, counters, out);
+}
+
+#[inline(always)]
+fn gaussians_portable(key: u64, counters: &[u64], out: &mut [f64]) {
+    for (o, &c) in out.iter_mut().zip(counters) {
+        *o = gaussian_of(key, c);
+    }
+}
+
+/// [`CounterRng::gaussian`] for the stream keyed `key`. Integers become floats through the
+/// exponent bits (exact below 2⁵²), which vector units do without the 64-bit conversions x86
+/// lacks.
+#[inline(always)]
+fn gaussian_of(key: u64, counter: u64) -> f64 {
+    let b = mix64(key.wrapping_add(counter.wrapping_mul(GAMMA)));
+    let u1 = small_u64_to_f64((b >> 32) + 1) * (1.0 / (1u64 << 32) as f64);
+    (-2.0 * ln_unit(u1)).sqrt() * cos_turn(b as u32)
+}
+
+/// `v as f64` for `v < 2⁵²`, exactly: `v` in the mantissa of 2⁵², minus 2⁵².
+#[inline(always)]
+fn small_u64_to_f64(v: u64) -> f64 {
+    const TWO_52: u64 = 0x4330_0000_0000_0000;
+    f64::from_bits(TWO_52 | v) - f64::from_bits(TWO_52)
 }
 
 /// ln 2 in two parts: the high part has trailing zero bits, so `e · LN2_HI` is exact for the
@@ -136,7 +171,7 @@ const ATANH_SERIES: [f64; 11] = {
 /// product is exact), and `ln x = 2 atanh s = 2(s + s³/3 + … + s²¹/21)` with `s = (x − 1)/(x + 1)`,
 /// |s| ≤ 0.1716: the first omitted term is below 1e-18 of the sum. Near u = 1 (e = 0) the result
 /// keeps its relative precision. Values outside (0, 1] give a NaN-free but meaningless result.
-#[inline]
+#[inline(always)]
 pub fn ln_unit(u: f64) -> f64 {
     let bits = u.to_bits();
     let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
@@ -148,7 +183,8 @@ pub fn ln_unit(u: f64) -> f64 {
     let e = e + big as i64;
     let s = (x - 1.0) / (x + 1.0);
     let p = estrin(&ATANH_SERIES, s * s);
-    let e = e as f64;
+    // e in [−1075, 1024]: as a float through the exponent bits (exact), like the draws.
+    let e = small_u64_to_f64((e + (1 << 20)) as u64) - (1 << 20) as f64;
     e * LN2_HI + (2.0 * s * p + e * LN2_LO)
 }
 
@@ -203,7 +239,7 @@ fn estrin<const N: usize>(c: &[f64; N], z: f64) -> f64 {
 /// The turn is split into octants in integers (exact), leaving an angle θ in [0, π/4] for
 /// Taylor series of sin (to θ¹⁵) and cos (to θ¹⁶), whose first omitted terms are below 5e-17;
 /// the octant picks one of them and its sign.
-#[inline]
+#[inline(always)]
 pub fn cos_turn(k: u32) -> f64 {
     let octant = k >> 29;
     let r = k & ((1 << 29) - 1);
@@ -212,7 +248,7 @@ pub fn cos_turn(k: u32) -> f64 {
     let odd = octant & 1;
     let m = 0u32.wrapping_sub(odd);
     let t = (r ^ m).wrapping_add(odd).wrapping_add(m & (1 << 29));
-    let theta = t as f64 * (std::f64::consts::PI / (1u64 << 31) as f64);
+    let theta = small_u64_to_f64(t as u64) * (std::f64::consts::PI / (1u64 << 31) as f64);
     let z = theta * theta;
     let sin_t = theta * estrin(&SIN_TAYLOR, z);
     let cos_t = estrin(&COS_TAYLOR, z);
@@ -252,6 +288,30 @@ mod tests {
 
     /// Our logarithm against libm's over the whole range of draws: within 4 ulp of the
     /// result (and of 1e-300 absolute, for u = 1).
+    /// The batch equals one draw at a time, in the build picked at run time and in the
+    /// baseline build.
+    #[test]
+    fn gaussians_equal_single_draws() {
+        let a = CounterRng::new(11, stream::LIDAR);
+        let counters: Vec<u64> = (0..5000u64)
+            .map(|i| i.wrapping_mul(0x9E37_79B9) | 1)
+            .collect();
+        let want: Vec<u64> = counters.iter().map(|&c| a.gaussian(c).to_bits()).collect();
+        let mut got = vec![0.0; counters.len()];
+        a.gaussians(&counters, &mut got);
+        assert_eq!(got.iter().map(|g| g.to_bits()).collect::<Vec<_>>(), want);
+        let mut base = vec![0.0; counters.len()];
+        gaussians_portable(a.key, &counters, &mut base);
+        assert_eq!(base.iter().map(|g| g.to_bits()).collect::<Vec<_>>(), want);
+        // Against the plain float conversions.
+        for &c in counters.iter().take(500) {
+            let b = a.bits(c);
+            let u1 = ((b >> 32) + 1) as f64 * (1.0 / (1u64 << 32) as f64);
+            let plain = (-2.0 * ln_unit(u1)).sqrt() * cos_turn(b as u32);
+            assert_eq!(a.gaussian(c).to_bits(), plain.to_bits());
+        }
+    }
+
     #[test]
     fn ln2_parts_split_ln2() {
         assert_eq!(LN2_HI + LN2_LO, std::f64::consts::LN_2);

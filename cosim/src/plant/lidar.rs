@@ -197,6 +197,9 @@ pub struct Lidar {
     /// Raw samples that hit something this turn (each once, in no particular order): only they
     /// draw noise and can be returns.
     hits: Vec<u32>,
+    /// Range-noise counter and draw of each hit.
+    counters: Vec<u64>,
+    noise: Vec<f64>,
 }
 
 impl Lidar {
@@ -217,6 +220,8 @@ impl Lidar {
             truth_m: vec![f64::INFINITY; n],
             raw_m: vec![0.0; n],
             hits: Vec::with_capacity(n),
+            counters: Vec::new(),
+            noise: Vec::new(),
         })
     }
 
@@ -244,13 +249,14 @@ impl Lidar {
     /// What the device reports for a sample whose true distance is `t` (finite): 0 for a
     /// dropout or a noisy range outside the limits, else the range with Gaussian noise, in whole
     /// millimetres. `c` is the sample's (even) noise counter.
-    fn measure(&self, t: f64, c: u64, drop_below: u64) -> f32 {
+    /// `noise` is `gaussian(c | 1)` (drawn in a batch beforehand; unused when σ = 0).
+    fn measure(&self, t: f64, c: u64, drop_below: u64, noise: f64) -> f32 {
         let p = &self.params;
         if p.dropout_prob >= 1.0 || self.rng.bits(c) < drop_below {
             return 0.0;
         }
         let measured = if p.range_sigma_m > 0.0 {
-            t + self.rng.gaussian(c | 1) * p.range_sigma_m
+            t + noise * p.range_sigma_m
         } else {
             t
         };
@@ -324,9 +330,24 @@ impl Lidar {
         let base = self.turn << 19;
         self.turn += 1;
         let drop_below = (p.dropout_prob * 2f64.powi(64)).min(u64::MAX as f64) as u64;
-        for &i in &self.hits {
+        // The hits' range noise in one batch (a vectorised loop); a sample's draw depends only
+        // on its counter, so drawing for the few that then drop out changes nothing.
+        self.noise.clear();
+        self.noise.resize(self.hits.len(), 0.0);
+        if p.range_sigma_m > 0.0 {
+            self.counters.clear();
+            self.counters
+                .extend(self.hits.iter().map(|&i| base | (i as u64) << 1 | 1));
+            self.rng.gaussians(&self.counters, &mut self.noise);
+        }
+        for (k, &i) in self.hits.iter().enumerate() {
             let i = i as usize;
-            self.raw_m[i] = self.measure(self.truth_m[i], base | (i as u64) << 1, drop_below);
+            self.raw_m[i] = self.measure(
+                self.truth_m[i],
+                base | (i as u64) << 1,
+                drop_below,
+                self.noise[k],
+            );
         }
         // raw_to_ros, visiting only the hits: every other sample is a no-return.
         ros_header(
@@ -598,7 +619,8 @@ mod tests {
             if !t.is_finite() {
                 continue;
             }
-            *raw = l.measure(t, base | (i as u64) << 1, drop_below);
+            let c = base | (i as u64) << 1;
+            *raw = l.measure(t, c, drop_below, l.rng.gaussian(c | 1));
         }
         let mut s = Scan::default();
         raw_to_ros(
