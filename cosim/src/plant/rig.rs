@@ -14,7 +14,7 @@ use super::lidar::Lidar;
 use super::robot::{DiffDrive, Pose2};
 use super::world::World;
 use crate::scenario::{FaultKind, Scenario, ScenarioError};
-use agrinav_controller::lidar::Scan;
+use agrinav_controller::lidar::{Scan, ScanView};
 use agrinav_controller::step::{Inputs, Odometry, ScanInput, SensorPose};
 use agrinav_controller::vision::{CameraModel, FrameView};
 
@@ -263,11 +263,22 @@ impl PlantRig {
 ///
 /// [`ScanView::is_valid_range`]: agrinav_controller::lidar::ScanView::is_valid_range
 fn min_valid_range_m(scan: &Scan) -> f32 {
-    let view = scan.view();
+    min_valid_range_of(&scan.view())
+}
+
+/// [`min_valid_range_m`]'s loop, built for the baseline and for AVX2 (picked at run time: the
+/// baseline has no packed 32-bit minimum).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn min_valid_range_of(view: &ScanView<'_>) -> f32 {
+    min_valid_range_portable(view)
+}
+
+#[inline(always)]
+fn min_valid_range_portable(view: &ScanView<'_>) -> f32 {
     // Positive finite floats order like their bit patterns, so the minimum is an integer
     // minimum (which vectorises; a float min-reduction does not without fast-math).
     let inf_bits = f32::INFINITY.to_bits() as i32;
-    let min_bits = scan.ranges_m.iter().fold(inf_bits, |m, &r| {
+    let min_bits = view.ranges_m.iter().fold(inf_bits, |m, &r| {
         m.min(if view.is_valid_range(r) {
             r.to_bits() as i32
         } else {
@@ -326,6 +337,11 @@ mod min_range_tests {
                 want.to_bits(),
                 "{:?}",
                 scan.ranges_m
+            );
+            // The baseline build too.
+            assert_eq!(
+                (min_valid_range_portable(&view) as f64).to_bits(),
+                want.to_bits()
             );
         }
     }
