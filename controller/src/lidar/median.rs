@@ -62,31 +62,8 @@ impl MedianFilter {
         out.clear();
         out.extend_from_slice(ranges);
         self.valid.clear();
-        // Branch-free validity of 32 beams at a time (vectorises), packed into one word of bits,
-        // then one step per set bit: the many no-return beams of a sparse scan cost a fraction of
-        // an instruction each.
+        valid_beams_into(scan, &mut self.valid);
         let valid_at = |r: f32| scan.is_valid_range(r);
-        let mut words = ranges.chunks_exact(32);
-        let mut base = 0u32;
-        for word in words.by_ref() {
-            let mut flags = [0u8; 32];
-            for (f, &r) in flags.iter_mut().zip(word) {
-                *f = valid_at(r) as u8;
-            }
-            let mut bits = 0u32;
-            for (k, eight) in flags.chunks_exact(8).enumerate() {
-                // Eight 0/1 bytes to eight bits: byte j lands on bit 56 + j of the product.
-                let b = u64::from_le_bytes(eight.try_into().unwrap_or_default());
-                bits |= ((b.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32) << (8 * k);
-            }
-            push_set_bits(&mut self.valid, base, bits);
-            base += 32;
-        }
-        let mut bits = 0u32;
-        for (k, &r) in words.remainder().iter().enumerate() {
-            bits |= (valid_at(r) as u32) << k;
-        }
-        push_set_bits(&mut self.valid, base, bits);
         if half_window == 0 || n == 0 {
             return;
         }
@@ -242,6 +219,43 @@ fn improved_median_of(x: f32, window: &[f32], scratch: &mut Vec<f32>) -> f32 {
             lower_median(scratch)
         }
     }
+}
+
+/// Appends the indices of `scan`'s valid beams, ascending, to `valid`. Built for the baseline
+/// and for AVX2 (picked at run time).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn valid_beams_into(scan: &ScanView<'_>, valid: &mut Vec<u32>) {
+    valid_beams_portable(scan, valid);
+}
+
+#[inline(always)]
+fn valid_beams_portable(scan: &ScanView<'_>, valid: &mut Vec<u32>) {
+    let ranges = scan.ranges_m;
+    // Branch-free validity of 32 beams at a time (vectorises), packed into one word of bits,
+    // then one step per set bit: the many no-return beams of a sparse scan cost a fraction of
+    // an instruction each.
+    let valid_at = |r: f32| scan.is_valid_range(r);
+    let mut words = ranges.chunks_exact(32);
+    let mut base = 0u32;
+    for word in words.by_ref() {
+        let mut flags = [0u8; 32];
+        for (f, &r) in flags.iter_mut().zip(word) {
+            *f = valid_at(r) as u8;
+        }
+        let mut bits = 0u32;
+        for (k, eight) in flags.chunks_exact(8).enumerate() {
+            // Eight 0/1 bytes to eight bits: byte j lands on bit 56 + j of the product.
+            let b = u64::from_le_bytes(eight.try_into().unwrap_or_default());
+            bits |= ((b.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32) << (8 * k);
+        }
+        push_set_bits(valid, base, bits);
+        base += 32;
+    }
+    let mut bits = 0u32;
+    for (k, &r) in words.remainder().iter().enumerate() {
+        bits |= (valid_at(r) as u32) << k;
+    }
+    push_set_bits(valid, base, bits);
 }
 
 /// Appends `base + k` for each set bit `k` of `bits`, ascending.
@@ -435,6 +449,10 @@ mod tests {
                 .filter(|&i| view(&ranges, inc).is_valid_range(ranges[i as usize]))
                 .collect();
             proptest::prop_assert_eq!(f.valid_beams(), &valid[..]);
+            // The baseline build of the validity pass too.
+            let mut base_build = Vec::new();
+            valid_beams_portable(&view(&ranges, inc), &mut base_build);
+            proptest::prop_assert_eq!(&base_build, &valid);
             for (a, b) in got.iter().zip(&want) {
                 proptest::prop_assert!(a == b || (a.is_nan() && b.is_nan()), "{got:?} vs {want:?}");
             }
