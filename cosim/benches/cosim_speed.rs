@@ -8,7 +8,10 @@
 //! `valgrind --tool=callgrind`), with `COSIM_BENCH_REPS` calls each (default 200), or
 //! `COSIM_BENCH_ONLY=<scenario>:camera` / `<scenario>:lidar` to run one end-to-end case alone
 //! (for profiling one case). `COSIM_BENCH_CAMERA_THREADS=1,2` (the default) lists the camera
-//! render thread counts timed.
+//! render thread counts timed. `COSIM_BENCH_ONLY=frames` runs each built-in scenario to its end
+//! and prints the number of camera frames and an FNV-1a hash chained over every frame's bytes
+//! (to compare renderer builds for bit-identical frames; `COSIM_BENCH_FRAME_HASHES=<file>` also
+//! writes one hash per frame).
 
 use agrinav_controller::lidar::Scan;
 use agrinav_cosim::plant::camera::{CameraRenderer, lens_map};
@@ -45,6 +48,10 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(200);
+    if std::env::var("COSIM_BENCH_ONLY").is_ok_and(|v| v == "frames") {
+        frame_hashes();
+        return;
+    }
     if let Some((name, sensors)) = std::env::var("COSIM_BENCH_ONLY")
         .ok()
         .as_deref()
@@ -189,6 +196,30 @@ fn sensor_models(n: i64) {
         exact.len(),
         sums.join(" ")
     );
+}
+
+/// Every camera frame of each built-in scenario run to its end, hashed (FNV-1a per frame, and
+/// one hash chained over all of a scenario's frames).
+fn frame_hashes() {
+    let mut per_frame = String::new();
+    for (name, _) in BUILTIN {
+        let sc = Scenario::builtin::<&str>(name, &[]).expect("scenario");
+        let mut sim = Simulation::new(&sc, sc.speeds_mps[0], sc.seed).expect("sim");
+        let (mut frames, mut chain) = (0u64, 0xcbf2_9ce4_8422_2325u64);
+        let mut observe = |inputs: &agrinav_controller::step::Inputs<'_>, _: &_| {
+            if let Some(f) = &inputs.frame {
+                let h = frame_sum(f.data);
+                per_frame.push_str(&format!("{name} {frames} {h:016x}\n"));
+                chain = (chain ^ h).wrapping_mul(0x0100_0000_01b3);
+                frames += 1;
+            }
+        };
+        while sim.step_observed(&mut observe) {}
+        println!("{name}: {frames} frames, chained hash {chain:016x}");
+    }
+    if let Ok(path) = std::env::var("COSIM_BENCH_FRAME_HASHES") {
+        std::fs::write(path, per_frame).expect("write frame hashes");
+    }
 }
 
 /// FNV-1a of the frame bytes (to compare builds and thread counts).
