@@ -176,7 +176,12 @@ struct Band {
     shade_fixed: Vec<u32>,
     /// Columns where the current row's class or shade may change, sorted.
     cuts: Vec<usize>,
+    /// The current virtual row's colours (RGB, [`ROW_SLACK_PX`] pixels beyond the last column).
+    row_rgb: Vec<u8>,
 }
+
+/// Pixels the row buffer holds beyond the virtual row: [`paint_row`] fills whole groups of 8.
+const ROW_SLACK_PX: usize = 8;
 
 /// The camera renderer, sized once for one camera model.
 #[derive(Debug, Clone)]
@@ -522,6 +527,7 @@ impl CameraRenderer {
                     shade_row: vec![1.0; vw],
                     shade_fixed: vec![256; vw],
                     cuts: Vec::new(),
+                    row_rgb: vec![0; 3 * (vw + ROW_SLACK_PX)],
                 }
             })
             .collect();
@@ -562,6 +568,38 @@ impl CameraRenderer {
     /// Renders what the camera sees from a robot at `robot` in `world` with a lighting `gain`
     /// (1 = nominal) into the internal frame buffer.
     pub fn render(&mut self, world: &World, robot: Pose2, gain: f64) {
+        let (ctx, bands, frame) = self.prepare(world, robot, gain);
+        if let [band] = bands {
+            band.render(&ctx, frame);
+        } else {
+            std::thread::scope(|scope| {
+                // Each band's output rows, split off the frame in order.
+                let mut rest = &mut frame[..];
+                let mut bands = bands.iter_mut();
+                let first = bands.next().expect("bands");
+                let (first_out, tail) =
+                    rest.split_at_mut((first.row1 - first.row0) * ctx.frame_w * 3);
+                rest = tail;
+                for band in bands {
+                    let (out, tail) = rest.split_at_mut((band.row1 - band.row0) * ctx.frame_w * 3);
+                    rest = tail;
+                    let ctx = &ctx;
+                    scope.spawn(move || band.render(ctx, out));
+                }
+                first.render(&ctx, first_out);
+            });
+        }
+        self.frame_no += 1;
+    }
+
+    /// The per-frame part of [`CameraRenderer::render`] before the bands are coloured: texture
+    /// and colour tables, culling; returns what the bands read, the bands and the frame.
+    fn prepare<'a>(
+        &'a mut self,
+        world: &'a World,
+        robot: Pose2,
+        gain: f64,
+    ) -> (FrameCtx<'a>, &'a mut [Band], &'a mut [u8]) {
         let (s, c) = robot.heading_rad.sin_cos();
         let to_world = |p: [f64; 2]| {
             [
@@ -656,27 +694,7 @@ impl CameraRenderer {
             rng: self.rng,
             frame_no: self.frame_no,
         };
-        if let [band] = &mut self.bands[..] {
-            band.render(&ctx, &mut self.frame);
-        } else {
-            std::thread::scope(|scope| {
-                // Each band's output rows, split off the frame in order.
-                let mut rest = &mut self.frame[..];
-                let mut bands = self.bands.iter_mut();
-                let first = bands.next().expect("bands");
-                let (first_out, tail) =
-                    rest.split_at_mut((first.row1 - first.row0) * ctx.frame_w * 3);
-                rest = tail;
-                for band in bands {
-                    let (out, tail) = rest.split_at_mut((band.row1 - band.row0) * ctx.frame_w * 3);
-                    rest = tail;
-                    let ctx = &ctx;
-                    scope.spawn(move || band.render(ctx, out));
-                }
-                first.render(&ctx, first_out);
-            });
-        }
-        self.frame_no += 1;
+        (ctx, &mut self.bands, &mut self.frame)
     }
 
     /// The robot-frame ground point seen at output pixel (u, v), through the same model.
@@ -704,7 +722,6 @@ impl Band {
     /// Colours the band's output rows from their virtual rows (through the lens map's runs)
     /// into `out` and adds their noise.
     fn render(&mut self, ctx: &FrameCtx<'_>, out: &mut [u8]) {
-        let (frame, _) = out.as_chunks_mut::<3>();
         let mut runs = &self.runs[..];
         while let Some(first) = runs.first() {
             let n = runs.iter().take_while(|r| r.row == first.row).count();
@@ -721,7 +738,10 @@ impl Band {
                     ctx.horizon
                 };
                 for r in group {
-                    frame[r.dst as usize..(r.dst + r.len) as usize].fill(fill);
+                    fill_rgb(
+                        &mut out[3 * r.dst as usize..3 * (r.dst + r.len) as usize],
+                        fill,
+                    );
                 }
                 continue;
             };
@@ -733,10 +753,15 @@ impl Band {
                 &mut self.shade_fixed,
                 &mut self.cuts,
             );
+            // The virtual columns the runs need, painted once into the row buffer, then each
+            // run copied out of it.
+            let lo = group.iter().map(|r| r.col).min().unwrap_or(0) as usize;
+            let hi = group.iter().map(|r| r.col + r.len).max().unwrap_or(0) as usize;
+            let (cls, shade, cuts) = (&self.class_row, &self.shade_fixed, &self.cuts);
+            paint_row(ctx, &st, cls, shade, cuts, lo, hi, &mut self.row_rgb);
             for r in group {
-                let dst = &mut frame[r.dst as usize..(r.dst + r.len) as usize];
-                let (cls, shade, cuts) = (&self.class_row, &self.shade_fixed, &self.cuts);
-                paint(ctx, &st, cls, shade, cuts, r.col as usize, dst);
+                let (dst, col, len) = (3 * r.dst as usize, 3 * r.col as usize, 3 * r.len as usize);
+                out[dst..dst + len].copy_from_slice(&self.row_rgb[col..col + len]);
             }
             if st.slo < st.shi {
                 self.shade_fixed[st.slo..st.shi].fill(256);
@@ -745,7 +770,6 @@ impl Band {
         // Noise: each frame block adds a window of the table at an offset drawn for (frame,
         // block); the band adds the part of each block that falls in its rows.
         if !matches!(ctx.noise, NoiseTable::None) {
-            let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
             let start = self.row0 * ctx.frame_w * 3;
             let mut at = 0;
             while at < out.len() {
@@ -753,9 +777,7 @@ impl Band {
                 let block = byte / NOISE_BLOCK_BYTES;
                 let in_block = byte % NOISE_BLOCK_BYTES;
                 let len = (NOISE_BLOCK_BYTES - in_block).min(out.len() - at);
-                let off = (ctx.rng.bits(ctx.frame_no << 32 | 1 << 31 | block as u64) % span)
-                    as usize
-                    + in_block;
+                let off = noise_offset(ctx, block) + in_block;
                 let out = &mut out[at..at + len];
                 match ctx.noise {
                     NoiseTable::None => {}
@@ -771,6 +793,12 @@ impl Band {
             }
         }
     }
+}
+
+/// Where in the noise table the window of frame block `block` (of [`NOISE_BLOCK_BYTES`]) starts.
+fn noise_offset(ctx: &FrameCtx<'_>, block: usize) -> usize {
+    let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
+    (ctx.rng.bits(ctx.frame_no << 32 | 1 << 31 | block as u64) % span) as usize
 }
 
 /// Adds signed noise `n` to the bytes of `out` with saturation (`v ^ 0x80` turns the unsigned
@@ -798,6 +826,9 @@ struct RowState {
     fy0: u64,
     dfx: u64,
     dfy: u64,
+    /// The same steps as cell walks (for [`paint`]).
+    x_step: AxisStep,
+    y_step: AxisStep,
     /// Shaded columns `[slo, shi)` (empty when `slo >= shi`).
     slo: usize,
     shi: usize,
@@ -805,6 +836,7 @@ struct RowState {
 
 /// Solves one virtual ground row: its pixel classes into `class_row`, shadow shades into
 /// `shade_fixed` (in the returned shaded range only) and its texture stepping.
+#[inline(never)]
 fn row_setup(
     ctx: &FrameCtx<'_>,
     geom: RowGeom,
@@ -913,13 +945,103 @@ fn row_setup(
     // Between consecutive cuts (ends of fills and shadow intervals) class and shade are constant.
     cuts.sort_unstable();
     cuts.dedup();
+    let (dfx, dfy) = (to_step(b[0]), to_step(b[1]));
     RowState {
         fx0: to_fixed(a[0]),
         fy0: to_fixed(a[1]),
-        dfx: to_step(b[0]),
-        dfy: to_step(b[1]),
+        dfx,
+        dfy,
+        x_step: AxisStep::new(dfx),
+        y_step: AxisStep::new(dfy),
         slo: slo.min(shi),
         shi,
+    }
+}
+
+/// `2^32`: one texture cell in 32.32 fixed point.
+const CELL: u64 = 1 << 32;
+
+/// How one texture axis's cell changes along a row whose fixed-point coordinate steps by `d`
+/// per pixel, with `0 < |d| < 2^32` (less than a cell per pixel: the cell moves by one at each
+/// crossing). Measured in the "mirrored" fraction `g` (the fraction for `d > 0`, `2^32 − 1 −`
+/// fraction for `d < 0`), which grows by `e = |d|` per pixel and crosses at `2^32`: from `g` a
+/// cell lasts `ceil((2^32 − g) / e)` pixels, and after a crossing (`g < e`) exactly
+/// `q + (g < r)` with `q, r = 2^32 / e, 2^32 % e` — no division per crossing.
+#[derive(Clone, Copy)]
+struct AxisStep {
+    /// `|d|` (0: the cell never changes; `>= 2^32`: not steppable this way).
+    e: u64,
+    /// Cell change at a crossing (1 or −1, as a wrapping `usize`).
+    dir: usize,
+    q: usize,
+    r: u64,
+}
+
+impl AxisStep {
+    fn new(d: u64) -> Self {
+        let e = (d as i64).unsigned_abs();
+        let (q, r) = if e > 0 && e < CELL {
+            ((CELL / e) as usize, CELL % e)
+        } else {
+            (0, 0)
+        };
+        AxisStep {
+            e,
+            dir: if (d as i64) < 0 { usize::MAX } else { 1 },
+            q,
+            r,
+        }
+    }
+
+    /// At most one crossing per pixel (or none at all).
+    fn steppable(&self) -> bool {
+        self.e < CELL
+    }
+}
+
+/// One texture axis walked along a run: its cell and the column of its next crossing.
+#[derive(Clone, Copy)]
+struct AxisWalk {
+    /// Texture cell (0..=255) of the current column.
+    cell: usize,
+    /// First column in the next cell (`usize::MAX`: never).
+    next: usize,
+    /// Mirrored fraction at column `next`, after the crossing (in `[0, e)`).
+    g: u64,
+}
+
+impl AxisWalk {
+    /// The walk from column `u` of a row starting at fixed-point `f0` (`f0 + d·u`, wrapping:
+    /// the same cell as stepping from column 0).
+    #[inline(always)]
+    fn start(f0: u64, d: u64, st: &AxisStep, u: usize) -> Self {
+        let f = f0.wrapping_add(d.wrapping_mul(u as u64));
+        let cell = (f >> 32) as usize & 255;
+        if st.e == 0 {
+            return AxisWalk {
+                cell,
+                next: usize::MAX,
+                g: 0,
+            };
+        }
+        let lo = f & 0xFFFF_FFFF;
+        let g = if st.dir == 1 { lo } else { CELL - 1 - lo };
+        // ceil((2^32 − g) / e) ≥ 1 pixels left in this cell; then g + k·e ∈ [2^32, 2^32 + e).
+        let k = (CELL - g).div_ceil(st.e);
+        AxisWalk {
+            cell,
+            next: u + k as usize,
+            g: g + k * st.e - CELL,
+        }
+    }
+
+    /// Moves to the next cell (the walk is at column `next`).
+    #[inline(always)]
+    fn cross(&mut self, st: &AxisStep) {
+        self.cell = self.cell.wrapping_add(st.dir) & 255;
+        let k = st.q + (self.g < st.r) as usize;
+        self.next += k;
+        self.g = self.g + k as u64 * st.e - CELL;
     }
 }
 
@@ -947,19 +1069,141 @@ fn in_cell(f: u64, d: u64, max: usize) -> usize {
     (k as usize).min(max)
 }
 
-/// Colours virtual columns `col..col + dst.len()` of a row set up by [`row_setup`] into `dst`:
-/// one colour per span of pixels that share class, shade and texture cell.
-fn paint(
+/// Fills `dst` (whole RGB pixels) with colour `c`: 8 pixels per three 64-bit stores, the last
+/// (partial) group of 8 written overlapping the one before it, so no pixel-by-pixel tail.
+#[inline(always)]
+fn fill_rgb(dst: &mut [u8], c: [u8; 3]) {
+    let n = dst.len();
+    let [w0, w1, w2] = rgb_words(c);
+    if n >= 24 {
+        let mut chunks = dst.chunks_exact_mut(24);
+        for ch in &mut chunks {
+            ch[..8].copy_from_slice(&w0);
+            ch[8..16].copy_from_slice(&w1);
+            ch[16..].copy_from_slice(&w2);
+        }
+        if !chunks.into_remainder().is_empty() {
+            // The last 8 pixels (they start on a pixel, so at phase 0).
+            let last = &mut dst[n - 24..];
+            last[..8].copy_from_slice(&w0);
+            last[8..16].copy_from_slice(&w1);
+            last[16..].copy_from_slice(&w2);
+        }
+    } else if n >= 9 {
+        // 3 to 7 pixels: bytes [0, 8), [8, 16) when needed, and the last 8 (phase 1 from
+        // the start of a pixel 8 bytes before the end: (n - 8) % 3 == 1).
+        dst[..8].copy_from_slice(&w0);
+        if n > 16 {
+            dst[8..16].copy_from_slice(&w1);
+        }
+        dst[n - 8..].copy_from_slice(&w2);
+    } else {
+        for px in dst.chunks_exact_mut(3) {
+            px.copy_from_slice(&c);
+        }
+    }
+}
+
+/// Colours virtual columns `lo..hi` of a row set up by [`row_setup`] into `row` (RGB, column
+/// `u` at byte `3·u`): one colour per span of pixels that share class, shade and texture cell.
+/// The spans end at the cuts and where [`AxisWalk`] says either texture axis crosses into its
+/// next cell (one division per axis per row). Each span is written as whole groups of 8 pixels
+/// ([`fill_rgb8`]): up to 7 pixels past its end, which the next span (or nothing: `row` holds
+/// [`ROW_SLACK_PX`] pixels more than the row) overwrites. Rows stepping a cell or more per
+/// pixel go to [`paint_spans`].
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn paint_row(
+    ctx: &FrameCtx<'_>,
+    st: &RowState,
+    class_row: &[u8],
+    shade_fixed: &[u32],
+    cuts: &[usize],
+    lo: usize,
+    hi: usize,
+    row: &mut [u8],
+) {
+    let (xs, ys) = (&st.x_step, &st.y_step);
+    if !(xs.steppable() && ys.steppable()) {
+        return paint_spans(
+            ctx,
+            st,
+            class_row,
+            shade_fixed,
+            cuts,
+            lo,
+            &mut row[3 * lo..3 * hi],
+        );
+    }
+    let (texture, lut) = (ctx.texture, ctx.lut);
+    let mut next_cut = cuts.partition_point(|&c| c <= lo);
+    let mut u = lo;
+    let mut x = AxisWalk::start(st.fx0, st.dfx, xs, u);
+    let mut y = AxisWalk::start(st.fy0, st.dfy, ys, u);
+    while u < hi {
+        let seg_end = cuts.get(next_cut).map_or(hi, |&c| c.min(hi));
+        next_cut += 1;
+        let class = class_row[u] as usize & 3;
+        let shade = shade_fixed[u];
+        let lut_c: &[[u8; 3]; 1024] = lut[class << 10..(class + 1) << 10]
+            .try_into()
+            .expect("1024 colours");
+        while u < seg_end {
+            let m = texture[y.cell << 8 | x.cell] as usize & 1023;
+            // Unshaded: one table lookup; shaded: the full product.
+            let c = if shade == 256 {
+                lut_c[m]
+            } else {
+                colour(&ctx.bases, class, m as u64, shade as u64)
+            };
+            let stop = x.next.min(y.next).min(seg_end);
+            fill_rgb8(&mut row[3 * u..], stop - u, c);
+            u = stop;
+            if x.next == u {
+                x.cross(xs);
+            }
+            if y.next == u {
+                y.cross(ys);
+            }
+        }
+    }
+}
+
+/// Fills `n` pixels at the start of `dst` with colour `c`, and up to 7 more (whole groups of 8
+/// pixels, three 64-bit stores each); `dst` must hold `n` rounded up to 8 pixels.
+#[inline(always)]
+fn fill_rgb8(dst: &mut [u8], n: usize, c: [u8; 3]) {
+    let [w0, w1, w2] = rgb_words(c);
+    for ch in dst[..24 * n.div_ceil(8)].chunks_exact_mut(24) {
+        ch[..8].copy_from_slice(&w0);
+        ch[8..16].copy_from_slice(&w1);
+        ch[16..].copy_from_slice(&w2);
+    }
+}
+
+/// The 24 bytes of 8 pixels of colour `c`, as three 8-byte words.
+#[inline(always)]
+fn rgb_words(c: [u8; 3]) -> [[u8; 8]; 3] {
+    // The colour repeated five times: byte k of the pattern is c[k % 3], k < 15.
+    let rep = (c[0] as u32 | (c[1] as u32) << 8 | (c[2] as u32) << 16) as u128
+        * (1 | 1 << 24 | 1 << 48 | 1 << 72 | 1 << 96);
+    // Words starting at pattern bytes 0, 8 and 16 (phases 0, 2 and 1 of the colour).
+    [rep as u64, (rep >> 16) as u64, (rep >> 8) as u64].map(u64::to_le_bytes)
+}
+
+/// [`paint_row`] for any texture step: each span's length solved by [`in_cell`] on both axes.
+#[inline(never)]
+fn paint_spans(
     ctx: &FrameCtx<'_>,
     st: &RowState,
     class_row: &[u8],
     shade_fixed: &[u32],
     cuts: &[usize],
     col: usize,
-    dst: &mut [[u8; 3]],
+    dst: &mut [u8],
 ) {
     let (texture, lut) = (ctx.texture, ctx.lut);
-    let end = col + dst.len();
+    let end = col + dst.len() / 3;
     let mut next_cut = cuts.partition_point(|&c| c <= col);
     let mut u = col;
     // Wrapping arithmetic: the same cell as stepping from column 0.
@@ -985,7 +1229,7 @@ fn paint(
                 colour(&ctx.bases, class, m as u64, shade as u64)
             };
             let n = in_cell(fx, dfx, seg_end - u).min(in_cell(fy, dfy, seg_end - u));
-            dst[u - col..u - col + n].fill(c);
+            fill_rgb(&mut dst[3 * (u - col)..3 * (u - col + n)], c);
             u += n;
             fx = fx.wrapping_add(dfx.wrapping_mul(n as u64));
             fy = fy.wrapping_add(dfy.wrapping_mul(n as u64));
@@ -1260,6 +1504,181 @@ mod tests {
             assert!((0..n).all(|j| cell(j) == cell(0)), "{f:x} {d:x} {max}: {n}");
             assert!(n == max || cell(n) != cell(0), "{f:x} {d:x} {max}: {n}");
         }
+    }
+
+    /// `fill_rgb` writes exactly the colour's bytes into every pixel of the slice, for every
+    /// length, and nothing outside it.
+    #[test]
+    fn fill_rgb_equals_filling_pixel_by_pixel() {
+        for n in 0..100 {
+            for c in [[1, 2, 3], [255, 0, 128], [7, 7, 7]] {
+                let mut buf = vec![9u8; 3 * n + 6];
+                fill_rgb(&mut buf[3..3 + 3 * n], c);
+                let mut want = vec![9u8; 3 * n + 6];
+                for px in want[3..3 + 3 * n].chunks_exact_mut(3) {
+                    px.copy_from_slice(&c);
+                }
+                assert_eq!(buf, want, "{n} pixels of {c:?}");
+            }
+        }
+    }
+
+    /// Walking a texture axis crossing by crossing gives, at every pixel, the cell that the
+    /// fixed-point coordinate `f0 + d·u` (wrapping) is in, for steps up to just under a cell per
+    /// pixel of both signs, zero, and starts anywhere in a cell.
+    #[test]
+    fn axis_walk_equals_stepping_pixel_by_pixel() {
+        let mut state = 0x0bad_5eed_1234_5678u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            state
+        };
+        let mut cases = vec![
+            (0, 0, 0),
+            (0xFFFF_FFFF, 1, 3),
+            (0x1_0000_0000, (-1i64) as u64, 3),
+            (5, CELL - 1, 0),
+            (5, (1 - CELL as i64) as u64, 1),
+            (u64::MAX, CELL / 3, 7),
+            (0, (-(CELL as i64 / 3)) as u64, 7),
+        ];
+        for _ in 0..3000 {
+            let mag = (next() >> 32) >> (next() % 32);
+            let d = if next() & 1 == 0 {
+                mag
+            } else {
+                mag.wrapping_neg()
+            };
+            cases.push((next(), d, (next() % 1000) as usize));
+        }
+        for (f0, d, u0) in cases {
+            let st = AxisStep::new(d);
+            assert!(st.steppable(), "{d:x}");
+            let cell = |u: usize| (f0.wrapping_add(d.wrapping_mul(u as u64)) >> 32) as usize & 255;
+            let mut w = AxisWalk::start(f0, d, &st, u0);
+            for u in u0..u0 + 700 {
+                if w.next == u {
+                    w.cross(&st);
+                }
+                assert!(w.next > u, "{f0:x} {d:x} from {u0}: at {u}");
+                assert_eq!(w.cell, cell(u), "{f0:x} {d:x} from {u0}: at {u}");
+            }
+        }
+    }
+
+    /// The per-pixel reference of [`CameraRenderer::render`]: every output pixel of every run
+    /// coloured on its own (its virtual row set up by [`row_setup`], its texture cell from the
+    /// fixed-point coordinate of its column, its colour by [`colour`]), then every byte's noise
+    /// added on its own.
+    fn render_reference(r: &mut CameraRenderer, world: &World, pose: Pose2, gain: f64) {
+        let (ctx, bands, frame) = r.prepare(world, pose, gain);
+        let fw = ctx.frame_w;
+        for band in bands.iter_mut() {
+            let base = band.row0 * fw;
+            for run in band.runs.clone() {
+                let geom = match run.row {
+                    NO_SOURCE => None,
+                    row => ctx.rows[row as usize],
+                };
+                for j in 0..run.len as usize {
+                    let px = 3 * (base + run.dst as usize + j);
+                    let c = match geom {
+                        None if run.row == NO_SOURCE => [0; 3],
+                        None => ctx.horizon,
+                        Some(geom) => {
+                            let st = row_setup(
+                                &ctx,
+                                geom,
+                                &mut band.class_row,
+                                &mut band.shade_row,
+                                &mut band.shade_fixed,
+                                &mut band.cuts,
+                            );
+                            let u = run.col as usize + j;
+                            let fx = st.fx0.wrapping_add(st.dfx.wrapping_mul(u as u64));
+                            let fy = st.fy0.wrapping_add(st.dfy.wrapping_mul(u as u64));
+                            let m = ctx.texture
+                                [((fy >> 32) as usize & 255) << 8 | (fx >> 32) as usize & 255];
+                            let class = band.class_row[u] as usize;
+                            let c = colour(&ctx.bases, class, m as u64, band.shade_fixed[u] as u64);
+                            band.shade_fixed.fill(256);
+                            c
+                        }
+                    };
+                    frame[px..px + 3].copy_from_slice(&c);
+                }
+            }
+        }
+        for (i, b) in frame.iter_mut().enumerate() {
+            let (block, in_block) = (i / NOISE_BLOCK_BYTES, i % NOISE_BLOCK_BYTES);
+            let at = noise_offset(&ctx, block) + in_block;
+            *b = match ctx.noise {
+                NoiseTable::None => *b,
+                NoiseTable::Signed(t) => b.saturating_add_signed(t[at]),
+                NoiseTable::Split(pos, neg) => b.saturating_add(pos[at]).saturating_sub(neg[at]),
+            };
+        }
+        r.frame_no += 1;
+    }
+
+    /// Frames equal the per-pixel reference byte for byte: turns of the track, footprints,
+    /// overlapping shadows, textured soil (cells from far below to far above a pixel, so both
+    /// the cell walk and the span solver paint), the horizon, both noise tables, 1 and 2
+    /// threads, several frame sizes and poses.
+    #[test]
+    fn frames_equal_the_per_pixel_reference() {
+        let mut w = world();
+        w.track = Track::from_points(
+            &[[-1.0, 0.0], [1.0, 0.0], [2.0, 0.6], [20.0, 0.6]],
+            0.35,
+            BLUE,
+        )
+        .unwrap();
+        w.ground.texture_contrast = 0.3;
+        w.obstacles
+            .push(Obstacle::cylinder(ObstacleKind::Obstacle, [1.2, 0.1], 0.1).unwrap());
+        w.obstacles
+            .push(Obstacle::cylinder(ObstacleKind::Trunk, [1.0, -0.3], 0.15).unwrap());
+        for (c, r, b) in [
+            ([1.1, 0.0], 0.2, 0.6),
+            ([0.9, 0.1], 0.1, 0.7),
+            ([2.0, 0.5], 0.8, 0.8),
+        ] {
+            w.shadows.push(Shadow {
+                center: c,
+                radius_m: r,
+                brightness: b,
+            });
+        }
+        let mut checked = 0;
+        for (wd, ht, sigma, cell_m, threads) in [
+            (640, 480, 3.0, 0.03, 1),
+            (160, 121, 60.0, 0.002, 2),
+            (97, 37, 3.0, 0.5, 1),
+        ] {
+            w.ground.texture_cell_m = cell_m;
+            let mut fast = CameraRenderer::new(model(wd, ht), sigma, 7);
+            fast.set_threads(threads);
+            let mut slow = fast.clone();
+            for k in 0..4 {
+                let pose = Pose2 {
+                    x_m: 0.3 * k as f64,
+                    y_m: 0.05 * k as f64 - 0.1,
+                    heading_rad: 0.2 * k as f64 - 0.3,
+                };
+                let gain = 0.8 + 0.3 * k as f64;
+                fast.render(&w, pose, gain);
+                render_reference(&mut slow, &w, pose, gain);
+                assert!(
+                    fast.frame_bytes() == slow.frame_bytes(),
+                    "{wd}x{ht}, frame {k}"
+                );
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 12);
     }
 
     /// A degenerate model (a zero-sized frame) renders an empty frame instead of panicking.
