@@ -169,19 +169,17 @@ struct Band {
     row0: usize,
     row1: usize,
     runs: Vec<Run>,
-    class_row: Vec<u8>,
-    /// Shadow brightness per column (1 outside the row's shaded range between rows).
-    shade_row: Vec<f32>,
-    /// `shade_row` in fixed point (256 = 1; 256 outside the shaded range between rows).
-    shade_fixed: Vec<u32>,
-    /// Columns where the current row's class or shade may change, sorted.
-    cuts: Vec<usize>,
-    /// The current virtual row's colours (RGB, [`ROW_SLACK_PX`] pixels beyond the last column).
+    /// The current virtual row's class and shadow intervals and segments.
+    scratch: RowScratch,
+    /// The current virtual row's colours (RGB, [`ROW_SLACK_PX`] pixels beyond the last column;
+    /// at least a frame row).
     row_rgb: Vec<u8>,
+    /// This frame's noise-table offset of each noise block the band's bytes fall in.
+    noise_at: Vec<usize>,
 }
 
-/// Pixels the row buffer holds beyond the virtual row: [`paint_row`] fills whole groups of 8.
-const ROW_SLACK_PX: usize = 8;
+/// Pixels the row buffer holds beyond the virtual row: [`paint_row`] fills whole groups of 16.
+const ROW_SLACK_PX: usize = 16;
 
 /// The camera renderer, sized once for one camera model.
 #[derive(Debug, Clone)]
@@ -523,11 +521,9 @@ impl CameraRenderer {
                     row0,
                     row1,
                     runs,
-                    class_row: vec![0; vw],
-                    shade_row: vec![1.0; vw],
-                    shade_fixed: vec![256; vw],
-                    cuts: Vec::new(),
-                    row_rgb: vec![0; 3 * (vw + ROW_SLACK_PX)],
+                    scratch: RowScratch::default(),
+                    row_rgb: vec![0; 3 * (vw.max(w) + ROW_SLACK_PX)],
+                    noise_at: Vec::new(),
                 }
             })
             .collect();
@@ -722,6 +718,16 @@ impl Band {
     /// Colours the band's output rows from their virtual rows (through the lens map's runs)
     /// into `out` and adds their noise.
     fn render(&mut self, ctx: &FrameCtx<'_>, out: &mut [u8]) {
+        // Noise: each frame block adds a window of the table at an offset drawn for (frame,
+        // block); the band's bytes are in blocks `first_block..`.
+        let start = self.row0 * ctx.frame_w * 3;
+        let first_block = start / NOISE_BLOCK_BYTES;
+        self.noise_at.clear();
+        if !matches!(ctx.noise, NoiseTable::None) && !out.is_empty() {
+            let last_block = (start + out.len() - 1) / NOISE_BLOCK_BYTES;
+            self.noise_at
+                .extend((first_block..=last_block).map(|b| noise_offset(ctx, b)));
+        }
         let mut runs = &self.runs[..];
         while let Some(first) = runs.first() {
             let n = runs.iter().take_while(|r| r.row == first.row).count();
@@ -737,61 +743,63 @@ impl Band {
                 } else {
                     ctx.horizon
                 };
+                let len = group.iter().map(|r| r.len).max().unwrap_or(0) as usize;
+                fill_rgb(&mut self.row_rgb[..3 * len], fill);
                 for r in group {
-                    fill_rgb(
-                        &mut out[3 * r.dst as usize..3 * (r.dst + r.len) as usize],
-                        fill,
-                    );
+                    let src = &self.row_rgb[..3 * r.len as usize];
+                    put(ctx, &self.noise_at, start, out, 3 * r.dst as usize, src);
                 }
                 continue;
             };
-            let st = row_setup(
-                ctx,
-                geom,
-                &mut self.class_row,
-                &mut self.shade_row,
-                &mut self.shade_fixed,
-                &mut self.cuts,
-            );
+            let st = row_setup(ctx, geom, &mut self.scratch);
             // The virtual columns the runs need, painted once into the row buffer, then each
-            // run copied out of it.
+            // run copied out of it with its noise.
             let lo = group.iter().map(|r| r.col).min().unwrap_or(0) as usize;
             let hi = group.iter().map(|r| r.col + r.len).max().unwrap_or(0) as usize;
-            let (cls, shade, cuts) = (&self.class_row, &self.shade_fixed, &self.cuts);
-            paint_row(ctx, &st, cls, shade, cuts, lo, hi, &mut self.row_rgb);
+            paint_row(ctx, &st, &self.scratch.segs, lo, hi, &mut self.row_rgb);
             for r in group {
-                let (dst, col, len) = (3 * r.dst as usize, 3 * r.col as usize, 3 * r.len as usize);
-                out[dst..dst + len].copy_from_slice(&self.row_rgb[col..col + len]);
-            }
-            if st.slo < st.shi {
-                self.shade_fixed[st.slo..st.shi].fill(256);
+                let (col, len) = (3 * r.col as usize, 3 * r.len as usize);
+                let src = &self.row_rgb[col..col + len];
+                put(ctx, &self.noise_at, start, out, 3 * r.dst as usize, src);
             }
         }
-        // Noise: each frame block adds a window of the table at an offset drawn for (frame,
-        // block); the band adds the part of each block that falls in its rows.
-        if !matches!(ctx.noise, NoiseTable::None) {
-            let start = self.row0 * ctx.frame_w * 3;
-            let mut at = 0;
-            while at < out.len() {
-                let byte = start + at;
-                let block = byte / NOISE_BLOCK_BYTES;
-                let in_block = byte % NOISE_BLOCK_BYTES;
-                let len = (NOISE_BLOCK_BYTES - in_block).min(out.len() - at);
-                let off = noise_offset(ctx, block) + in_block;
-                let out = &mut out[at..at + len];
-                match ctx.noise {
-                    NoiseTable::None => {}
-                    NoiseTable::Signed(t) => add_signed_noise(out, &t[off..off + len]),
-                    NoiseTable::Split(pos, neg) => {
-                        let (pos, neg) = (&pos[off..off + len], &neg[off..off + len]);
-                        for ((b, &p), &n) in out.iter_mut().zip(pos).zip(neg) {
-                            *b = b.saturating_add(p).saturating_sub(n);
-                        }
-                    }
+    }
+}
+
+/// Writes `src` into the band's bytes `out` at `dst` with the noise of those bytes (the band
+/// starts at frame byte `start`; `noise_at[k]`: the table offset of the band's k-th block).
+fn put(
+    ctx: &FrameCtx<'_>,
+    noise_at: &[usize],
+    start: usize,
+    out: &mut [u8],
+    dst: usize,
+    src: &[u8],
+) {
+    let out = &mut out[dst..dst + src.len()];
+    if let NoiseTable::None = ctx.noise {
+        out.copy_from_slice(src);
+        return;
+    }
+    let first_block = start / NOISE_BLOCK_BYTES;
+    let mut at = 0;
+    while at < src.len() {
+        let byte = start + dst + at;
+        let in_block = byte % NOISE_BLOCK_BYTES;
+        let len = (NOISE_BLOCK_BYTES - in_block).min(src.len() - at);
+        let off = noise_at[byte / NOISE_BLOCK_BYTES - first_block] + in_block;
+        let (out, src) = (&mut out[at..at + len], &src[at..at + len]);
+        match ctx.noise {
+            NoiseTable::None => {}
+            NoiseTable::Signed(t) => add_signed_noise(out, src, &t[off..off + len]),
+            NoiseTable::Split(pos, neg) => {
+                let (pos, neg) = (&pos[off..off + len], &neg[off..off + len]);
+                for (((b, &v), &p), &n) in out.iter_mut().zip(src).zip(pos).zip(neg) {
+                    *b = v.saturating_add(p).saturating_sub(n);
                 }
-                at += len;
             }
         }
+        at += len;
     }
 }
 
@@ -801,21 +809,41 @@ fn noise_offset(ctx: &FrameCtx<'_>, block: usize) -> usize {
     (ctx.rng.bits(ctx.frame_no << 32 | 1 << 31 | block as u64) % span) as usize
 }
 
-/// Adds signed noise `n` to the bytes of `out` with saturation (`v ^ 0x80` turns the unsigned
-/// byte into a signed one and back). Compiled for the baseline and for AVX2 (32 bytes per
+/// Writes the bytes of `src` plus signed noise `noise` into `out` with saturation (`v ^ 0x80`
+/// turns the unsigned byte into a signed one and back). Compiled for the baseline and for AVX2 (32 bytes per
 /// instruction), dispatched at run time; integer arithmetic, so the bytes are the same on every
 /// CPU.
 #[multiversion::multiversion(targets("x86_64+avx2"))]
-fn add_signed_noise(out: &mut [u8], noise: &[i8]) {
-    add_signed_noise_portable(out, noise)
+fn add_signed_noise(out: &mut [u8], src: &[u8], noise: &[i8]) {
+    add_signed_noise_portable(out, src, noise)
 }
 
 /// The body of [`add_signed_noise`], inlined into each version; called directly it is the
 /// baseline build (the tests run both).
 #[inline(always)]
-fn add_signed_noise_portable(out: &mut [u8], noise: &[i8]) {
-    for (b, &n) in out.iter_mut().zip(noise) {
-        *b = (((*b ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80;
+fn add_signed_noise_portable(out: &mut [u8], src: &[u8], noise: &[i8]) {
+    let add = |b: &mut u8, v: u8, n: i8| *b = (((v ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80;
+    let n = out.len().min(src.len()).min(noise.len());
+    if n < 32 {
+        for ((b, &v), &z) in out.iter_mut().zip(src).zip(noise) {
+            add(b, v, z);
+        }
+        return;
+    }
+    // Blocks of 32 (one AVX2 operation), then the last 32 bytes (overlapping the block before
+    // them: their bytes are computed from `src` again, so they come out the same) — no
+    // byte-by-byte tail.
+    let blocks = |out: &mut [u8], src: &[u8], noise: &[i8]| {
+        let it = out.chunks_exact_mut(32).zip(src.chunks_exact(32));
+        for ((o, v), z) in it.zip(noise.chunks_exact(32)) {
+            for k in 0..32 {
+                add(&mut o[k], v[k], z[k]);
+            }
+        }
+    };
+    blocks(&mut out[..n], &src[..n], &noise[..n]);
+    if n % 32 != 0 {
+        blocks(&mut out[n - 32..n], &src[n - 32..n], &noise[n - 32..n]);
     }
 }
 
@@ -829,22 +857,57 @@ struct RowState {
     /// The same steps as cell walks (for [`paint`]).
     x_step: AxisStep,
     y_step: AxisStep,
-    /// Shaded columns `[slo, shi)` (empty when `slo >= shi`).
-    slo: usize,
-    shi: usize,
 }
 
-/// Solves one virtual ground row: its pixel classes into `class_row`, shadow shades into
-/// `shade_fixed` (in the returned shaded range only) and its texture stepping.
+/// A stretch of a virtual row with one class and one shade: columns from the previous
+/// segment's `end` (0 for the first) to `end`.
+#[derive(Debug, Clone, Copy)]
+struct Seg {
+    end: usize,
+    class: usize,
+    /// Shadow brightness in fixed point (256 = 1).
+    shade: u32,
+}
+
+/// One virtual row's column intervals and the segments they cut it into, from [`row_setup`].
+#[derive(Debug, Clone, Default)]
+struct RowScratch {
+    /// Class fills `[lo, hi)` in drawing order (a later one covers an earlier one; Ground
+    /// elsewhere).
+    class_iv: Vec<(usize, usize, u8)>,
+    /// Shadow intervals `[lo, hi)` and their brightness, in the world's order.
+    shade_iv: Vec<(usize, usize, f32)>,
+    /// Ends of all those intervals, sorted, with 0 and the row width.
+    cuts: Vec<usize>,
+    /// The row between consecutive cuts, where class and shade are constant.
+    segs: Vec<Seg>,
+}
+
+impl RowScratch {
+    /// Class and fixed-point shade of column `u`: the last class fill holding it (else
+    /// Ground); the product of the brightness of the shadows holding it, in order, in `f32`
+    /// from 1, times 256 (truncated).
+    fn at(&self, u: usize) -> (usize, u32) {
+        let mut class = Class::Ground as u8;
+        for &(lo, hi, c) in &self.class_iv {
+            if lo <= u && u < hi {
+                class = c;
+            }
+        }
+        let mut v = 1.0f32;
+        for &(lo, hi, b) in &self.shade_iv {
+            if lo <= u && u < hi {
+                v *= b;
+            }
+        }
+        (class as usize, (v * 256.0) as u32)
+    }
+}
+
+/// Solves one virtual ground row: its class fills and shadow intervals, the segments they cut
+/// it into (into `rs`), and its texture stepping.
 #[inline(never)]
-fn row_setup(
-    ctx: &FrameCtx<'_>,
-    geom: RowGeom,
-    class_row: &mut [u8],
-    shade_row: &mut [f32],
-    shade_fixed: &mut [u32],
-    cuts: &mut Vec<usize>,
-) -> RowState {
+fn row_setup(ctx: &FrameCtx<'_>, geom: RowGeom, rs: &mut RowScratch) -> RowState {
     let w = ctx.virt_w;
     let world = ctx.world;
     let (pts, half) = (ctx.pts, ctx.half);
@@ -866,9 +929,11 @@ fn row_setup(
             && p[1].max(q[1]) >= ry0 - pad
             && p[1].min(q[1]) <= ry1 + pad
     };
-    class_row.fill(Class::Ground as u8);
-    cuts.clear();
-    cuts.extend([0, w]);
+    rs.class_iv.clear();
+    rs.shade_iv.clear();
+    let RowScratch {
+        class_iv, shade_iv, ..
+    } = rs;
     // Track band: one rectangle per edge, one disc per joint.
     for &k in ctx.near_edges {
         let (p, q) = (pts[k], pts[k + 1]);
@@ -883,15 +948,13 @@ fn row_setup(
         let across = affine_interval(-ax * ty + ay * tx, -b[0] * ty + b[1] * tx, -half, half);
         if let (Some(i1), Some(i2)) = (along, across) {
             let (lo, hi) = columns((i1.0.max(i2.0), i1.1.min(i2.1)), w);
-            class_row[lo..hi].fill(Class::Track as u8);
-            cuts.extend([lo, hi]);
+            class_iv.push((lo, hi, Class::Track as u8));
         }
         if k > 0
             && let Some(iv) = disc_interval(a, b, p, half)
         {
             let (lo, hi) = columns(iv, w);
-            class_row[lo..hi].fill(Class::Track as u8);
-            cuts.extend([lo, hi]);
+            class_iv.push((lo, hi, Class::Track as u8));
         }
     }
     for &i in ctx.near_obstacles {
@@ -907,12 +970,9 @@ fn row_setup(
             } else {
                 Class::Obstacle
             };
-            class_row[lo..hi].fill(cls as u8);
-            cuts.extend([lo, hi]);
+            class_iv.push((lo, hi, cls as u8));
         }
     }
-    // Shaded columns [slo, shi): only there do shade_row and shade_fixed differ from 1.
-    let (mut slo, mut shi) = (w, 0);
     for &i in ctx.near_shadows {
         let sh = &world.shadows[i];
         if !near_row(sh.center, sh.center, sh.radius_m) {
@@ -920,22 +980,9 @@ fn row_setup(
         }
         if let Some(iv) = disc_interval(a, b, sh.center, sh.radius_m) {
             let (lo, hi) = columns(iv, w);
-            cuts.extend([lo, hi]);
             if lo < hi {
-                (slo, shi) = (slo.min(lo), shi.max(hi));
+                shade_iv.push((lo, hi, sh.brightness as f32));
             }
-            for v in &mut shade_row[lo..hi] {
-                *v *= sh.brightness as f32;
-            }
-        }
-    }
-    if slo < shi {
-        for (f, v) in shade_fixed[slo..shi]
-            .iter_mut()
-            .zip(&mut shade_row[slo..shi])
-        {
-            *f = (*v * 256.0) as u32;
-            *v = 1.0;
         }
     }
     // Texture cells along the row in 32.32 fixed point: the ground point is affine in u.
@@ -943,8 +990,23 @@ fn row_setup(
     let to_fixed = |v: f64| (v * ctx.scale).rem_euclid(1_099_511_627_776.0) as u64;
     let to_step = |v: f64| (v * ctx.scale) as i64 as u64;
     // Between consecutive cuts (ends of fills and shadow intervals) class and shade are constant.
-    cuts.sort_unstable();
-    cuts.dedup();
+    rs.cuts.clear();
+    rs.cuts.extend([0, w]);
+    rs.cuts
+        .extend(rs.class_iv.iter().flat_map(|&(lo, hi, _)| [lo, hi]));
+    rs.cuts
+        .extend(rs.shade_iv.iter().flat_map(|&(lo, hi, _)| [lo, hi]));
+    rs.cuts.sort_unstable();
+    rs.cuts.dedup();
+    rs.segs.clear();
+    for k in 1..rs.cuts.len() {
+        let (class, shade) = rs.at(rs.cuts[k - 1]);
+        rs.segs.push(Seg {
+            end: rs.cuts[k],
+            class,
+            shade,
+        });
+    }
     let (dfx, dfy) = (to_step(b[0]), to_step(b[1]));
     RowState {
         fx0: to_fixed(a[0]),
@@ -953,8 +1015,6 @@ fn row_setup(
         dfy,
         x_step: AxisStep::new(dfx),
         y_step: AxisStep::new(dfy),
-        slo: slo.min(shi),
-        shi,
     }
 }
 
@@ -1106,45 +1166,34 @@ fn fill_rgb(dst: &mut [u8], c: [u8; 3]) {
 
 /// Colours virtual columns `lo..hi` of a row set up by [`row_setup`] into `row` (RGB, column
 /// `u` at byte `3·u`): one colour per span of pixels that share class, shade and texture cell.
-/// The spans end at the cuts and where [`AxisWalk`] says either texture axis crosses into its
-/// next cell (one division per axis per row). Each span is written as whole groups of 8 pixels
-/// ([`fill_rgb8`]): up to 7 pixels past its end, which the next span (or nothing: `row` holds
+/// The spans end at the segments' ends and where [`AxisWalk`] says either texture axis crosses into its
+/// next cell (one division per axis per row). Each span is written as whole groups of 16 pixels
+/// ([`fill_rgb16`]): up to 15 pixels past its end, which the next span (or nothing: `row` holds
 /// [`ROW_SLACK_PX`] pixels more than the row) overwrites. Rows stepping a cell or more per
 /// pixel go to [`paint_spans`].
-#[allow(clippy::too_many_arguments)]
 #[inline(never)]
 fn paint_row(
     ctx: &FrameCtx<'_>,
     st: &RowState,
-    class_row: &[u8],
-    shade_fixed: &[u32],
-    cuts: &[usize],
+    segs: &[Seg],
     lo: usize,
     hi: usize,
     row: &mut [u8],
 ) {
     let (xs, ys) = (&st.x_step, &st.y_step);
     if !(xs.steppable() && ys.steppable()) {
-        return paint_spans(
-            ctx,
-            st,
-            class_row,
-            shade_fixed,
-            cuts,
-            lo,
-            &mut row[3 * lo..3 * hi],
-        );
+        return paint_spans(ctx, st, segs, lo, &mut row[3 * lo..3 * hi]);
     }
     let (texture, lut) = (ctx.texture, ctx.lut);
-    let mut next_cut = cuts.partition_point(|&c| c <= lo);
     let mut u = lo;
     let mut x = AxisWalk::start(st.fx0, st.dfx, xs, u);
     let mut y = AxisWalk::start(st.fy0, st.dfy, ys, u);
-    while u < hi {
-        let seg_end = cuts.get(next_cut).map_or(hi, |&c| c.min(hi));
-        next_cut += 1;
-        let class = class_row[u] as usize & 3;
-        let shade = shade_fixed[u];
+    for seg in &segs[segs.partition_point(|s| s.end <= lo)..] {
+        if u >= hi {
+            break;
+        }
+        let seg_end = seg.end.min(hi);
+        let (class, shade) = (seg.class & 3, seg.shade);
         let lut_c: &[[u8; 3]; 1024] = lut[class << 10..(class + 1) << 10]
             .try_into()
             .expect("1024 colours");
@@ -1157,7 +1206,7 @@ fn paint_row(
                 colour(&ctx.bases, class, m as u64, shade as u64)
             };
             let stop = x.next.min(y.next).min(seg_end);
-            fill_rgb8(&mut row[3 * u..], stop - u, c);
+            fill_rgb16(row, 3 * u, 3 * stop, c);
             u = stop;
             if x.next == u {
                 x.cross(xs);
@@ -1169,15 +1218,22 @@ fn paint_row(
     }
 }
 
-/// Fills `n` pixels at the start of `dst` with colour `c`, and up to 7 more (whole groups of 8
-/// pixels, three 64-bit stores each); `dst` must hold `n` rounded up to 8 pixels.
+/// Fills bytes `at..end` of `row` (whole pixels, `at < end`) with colour `c`, and up to 15
+/// pixels more: whole groups of 16 pixels (48 bytes) from `at`; `row` must hold them.
 #[inline(always)]
-fn fill_rgb8(dst: &mut [u8], n: usize, c: [u8; 3]) {
+fn fill_rgb16(row: &mut [u8], at: usize, end: usize, c: [u8; 3]) {
     let [w0, w1, w2] = rgb_words(c);
-    for ch in dst[..24 * n.div_ceil(8)].chunks_exact_mut(24) {
-        ch[..8].copy_from_slice(&w0);
-        ch[8..16].copy_from_slice(&w1);
-        ch[16..].copy_from_slice(&w2);
+    let mut pat = [0u8; 48];
+    for (k, w) in [w0, w1, w2, w0, w1, w2].iter().enumerate() {
+        pat[8 * k..8 * k + 8].copy_from_slice(w);
+    }
+    let mut i = at;
+    loop {
+        row[i..i + 48].copy_from_slice(&pat);
+        i += 48;
+        if i >= end {
+            break;
+        }
     }
 }
 
@@ -1193,28 +1249,20 @@ fn rgb_words(c: [u8; 3]) -> [[u8; 8]; 3] {
 
 /// [`paint_row`] for any texture step: each span's length solved by [`in_cell`] on both axes.
 #[inline(never)]
-fn paint_spans(
-    ctx: &FrameCtx<'_>,
-    st: &RowState,
-    class_row: &[u8],
-    shade_fixed: &[u32],
-    cuts: &[usize],
-    col: usize,
-    dst: &mut [u8],
-) {
+fn paint_spans(ctx: &FrameCtx<'_>, st: &RowState, segs: &[Seg], col: usize, dst: &mut [u8]) {
     let (texture, lut) = (ctx.texture, ctx.lut);
     let end = col + dst.len() / 3;
-    let mut next_cut = cuts.partition_point(|&c| c <= col);
     let mut u = col;
     // Wrapping arithmetic: the same cell as stepping from column 0.
     let mut fx = st.fx0.wrapping_add(st.dfx.wrapping_mul(u as u64));
     let mut fy = st.fy0.wrapping_add(st.dfy.wrapping_mul(u as u64));
     let (dfx, dfy) = (st.dfx, st.dfy);
-    while u < end {
-        let seg_end = cuts.get(next_cut).map_or(end, |&c| c.min(end));
-        next_cut += 1;
-        let class = class_row[u] as usize & 3;
-        let shade = shade_fixed[u];
+    for seg in &segs[segs.partition_point(|s| s.end <= col)..] {
+        if u >= end {
+            break;
+        }
+        let seg_end = seg.end.min(end);
+        let (class, shade) = (seg.class & 3, seg.shade);
         let lut_c: &[[u8; 3]; 1024] = lut[class << 10..(class + 1) << 10]
             .try_into()
             .expect("1024 colours");
@@ -1588,23 +1636,14 @@ mod tests {
                         None if run.row == NO_SOURCE => [0; 3],
                         None => ctx.horizon,
                         Some(geom) => {
-                            let st = row_setup(
-                                &ctx,
-                                geom,
-                                &mut band.class_row,
-                                &mut band.shade_row,
-                                &mut band.shade_fixed,
-                                &mut band.cuts,
-                            );
+                            let st = row_setup(&ctx, geom, &mut band.scratch);
                             let u = run.col as usize + j;
                             let fx = st.fx0.wrapping_add(st.dfx.wrapping_mul(u as u64));
                             let fy = st.fy0.wrapping_add(st.dfy.wrapping_mul(u as u64));
                             let m = ctx.texture
                                 [((fy >> 32) as usize & 255) << 8 | (fx >> 32) as usize & 255];
-                            let class = band.class_row[u] as usize;
-                            let c = colour(&ctx.bases, class, m as u64, band.shade_fixed[u] as u64);
-                            band.shade_fixed.fill(256);
-                            c
+                            let (class, shade) = band.scratch.at(u);
+                            colour(&ctx.bases, class, m as u64, shade as u64)
                         }
                     };
                     frame[px..px + 3].copy_from_slice(&c);
@@ -1716,12 +1755,24 @@ mod tests {
             .iter()
             .map(|&(v, n)| (((v ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80)
             .collect();
-        let mut a: Vec<u8> = pairs.iter().map(|p| p.0).collect();
-        let mut b = a.clone();
-        add_signed_noise(&mut a, &noise);
-        add_signed_noise_portable(&mut b, &noise);
+        let src: Vec<u8> = pairs.iter().map(|p| p.0).collect();
+        let (mut a, mut b) = (vec![0; src.len()], vec![0; src.len()]);
+        add_signed_noise(&mut a, &src, &noise);
+        add_signed_noise_portable(&mut b, &src, &noise);
         assert_eq!(a, want);
         assert_eq!(b, want);
+        // Every length up to a few blocks (the tail is an overlapping block, or bytes one by one
+        // below 32), at several offsets into the pairs.
+        for len in 0..100 {
+            for at in [0, 1, 31, 1000] {
+                let r = at..at + len;
+                let (mut a, mut b) = (vec![0; len], vec![0; len]);
+                add_signed_noise(&mut a, &src[r.clone()], &noise[r.clone()]);
+                add_signed_noise_portable(&mut b, &src[r.clone()], &noise[r.clone()]);
+                assert_eq!(a, want[r.clone()], "{len} at {at}");
+                assert_eq!(b, want[r], "{len} at {at}");
+            }
+        }
         let small = CameraRenderer::new(model(16, 12), 4.0, 1);
         assert!(matches!(small.noise, NoiseTable::Signed(_)));
         let large = CameraRenderer::new(model(16, 12), 60.0, 1);
