@@ -203,8 +203,10 @@ pub struct CameraRenderer {
     /// contrast used.
     texture: Vec<u16>,
     /// Colour of an unshaded pixel of class `c` and texture multiplier `m` at the current
-    /// frame's gain: `colour_lut[c << 10 | m]` (rebuilt per frame, 4096 entries).
+    /// frame's gain: `colour_lut[c << 10 | m]` (4096 entries, rebuilt when the base colours
+    /// times the gain, `lut_bases`, change).
     colour_lut: Vec<[u8; 3]>,
+    lut_bases: Option<[[u64; 3]; 4]>,
     texture_contrast: f64,
     /// Track edges, obstacles and shadows near the current frame's ground footprint.
     near_edges: Vec<usize>,
@@ -471,6 +473,7 @@ impl CameraRenderer {
             noise,
             texture: Vec::new(),
             colour_lut: vec![[0; 3]; 4096],
+            lut_bases: None,
             texture_contrast: f64::NAN,
             near_edges: Vec::new(),
             near_obstacles: Vec::new(),
@@ -624,8 +627,11 @@ impl CameraRenderer {
         let gain_fixed = (gain.clamp(0.0, 64.0) * 256.0) as u64;
         let bases = [ground.rgb, track.rgb, OBSTACLE_RGB, TRUNK_RGB]
             .map(|rgb| rgb.map(|v| v as u64 * gain_fixed));
-        for (i, e) in self.colour_lut.iter_mut().enumerate() {
-            *e = colour(&bases, i >> 10, (i & 1023) as u64, 256);
+        if self.lut_bases != Some(bases) {
+            self.lut_bases = Some(bases);
+            for (i, e) in self.colour_lut.iter_mut().enumerate() {
+                *e = colour(&bases, i >> 10, (i & 1023) as u64, 256);
+            }
         }
         let gain = gain.max(0.0) as f32;
         let horizon = HORIZON_RGB.map(|v| (v as f32 * gain).min(255.0) as u8);
@@ -987,7 +993,7 @@ fn row_setup(ctx: &FrameCtx<'_>, geom: RowGeom, rs: &mut RowScratch) -> RowState
     }
     // Texture cells along the row in 32.32 fixed point: the ground point is affine in u.
     // Fixed-point texture coordinates wrap modulo 2^64; only bits 32..40 are used.
-    let to_fixed = |v: f64| (v * ctx.scale).rem_euclid(1_099_511_627_776.0) as u64;
+    let to_fixed = |v: f64| rem_2_40(v * ctx.scale) as u64;
     let to_step = |v: f64| (v * ctx.scale) as i64 as u64;
     // Between consecutive cuts (ends of fills and shadow intervals) class and shade are constant.
     rs.cuts.clear();
@@ -1016,6 +1022,17 @@ fn row_setup(ctx: &FrameCtx<'_>, geom: RowGeom, rs: &mut RowScratch) -> RowState
         x_step: AxisStep::new(dfx),
         y_step: AxisStep::new(dfy),
     }
+}
+
+/// `x.rem_euclid(2^40)` without `fmod`: `x − floor(x / 2^40)·2^40`, the same value (a zero's
+/// sign may differ, which the `as u64` after it does not see). Dividing and
+/// multiplying by a power of two and `floor` are exact; the difference is a multiple of `x`'s
+/// ulp (for |x| < 2^92; beyond, `x` is a multiple of 2^40 and both give 0) below 2^40, so exact
+/// for `x ≥ 0`, and for `x < 0` it is the same real number `fmod` + 2^40 rounds, rounded once
+/// (NaN and infinities give NaN, as `rem_euclid` does).
+fn rem_2_40(x: f64) -> f64 {
+    const P: f64 = 1_099_511_627_776.0;
+    x - (x / P).floor() * P
 }
 
 /// `2^32`: one texture cell in 32.32 fixed point.
@@ -1718,6 +1735,58 @@ mod tests {
             }
         }
         assert_eq!(checked, 12);
+    }
+
+    /// `rem_2_40` equals `rem_euclid(2^40)` (as a value, and as the `u64` it is cast to), on
+    /// random magnitudes from 1e-30 to 1e30 of both signs, values next to multiples of 2^40,
+    /// zeros, infinities and NaN.
+    #[test]
+    fn rem_2_40_equals_rem_euclid() {
+        let p = 1_099_511_627_776.0f64;
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            p,
+            -p,
+            2.0 * p,
+            -3.0 * p,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        xs.extend([
+            f64::NAN,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ]);
+        for k in [-5.0, -1.0, 1.0, 7.0, 1e6, -1e9] {
+            let m = k * p;
+            xs.extend([
+                m,
+                m.next_up(),
+                m.next_down(),
+                m + 0.5,
+                m - 0.5,
+                m + 1e-9,
+                m - 1e-9,
+            ]);
+        }
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..100_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let mant = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let exp = (state % 200) as i32 - 100;
+            let x = mant * 10f64.powi(exp / 3) * 2f64.powi(exp);
+            xs.extend([x, -x]);
+        }
+        for x in xs {
+            let (a, b) = (rem_2_40(x), x.rem_euclid(p));
+            assert!(a == b || (a.is_nan() && b.is_nan()), "{x:e}: {a} {b}");
+            assert_eq!(a as u64, b as u64, "{x:e}");
+        }
     }
 
     /// A degenerate model (a zero-sized frame) renders an empty frame instead of panicking.
