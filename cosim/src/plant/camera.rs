@@ -17,13 +17,15 @@
 //! Per frame: one pass culls the track edges, footprints and shadows to those near the frame's
 //! ground footprint. Then each band of output rows (one per render thread, see
 //! [`CameraRenderer::set_threads`]) walks its runs grouped by virtual row: per virtual row the
-//! class and shade intervals are solved once, and each run is coloured straight into the frame,
-//! one colour per span of pixels sharing class, shade and texture cell (the span's length is
-//! solved exactly from the 32.32 fixed-point texture step, so it equals stepping pixel by
-//! pixel); a last pass adds the noise with saturating byte arithmetic (vectorised by the
-//! compiler). Every output pixel is coloured by the same arithmetic whichever band holds it, so
-//! frames are bit-identical for any thread count. With one thread a frame allocates nothing (once
-//! the row scratch has grown);
+//! class and shade intervals are solved once and cut the row into segments of one class and
+//! shade; the columns the group's runs need are painted into a row buffer, one colour per span
+//! of pixels sharing segment and texture cell (the cell crossings are walked exactly in the
+//! 32.32 fixed-point texture step, so a span equals stepping pixel by pixel), each span as whole
+//! 16-pixel groups that the next span overwrites; then each run is copied from the row buffer
+//! into the frame with its noise added (saturating byte arithmetic, AVX2 where available), so
+//! the frame is written once. Every output pixel is coloured by the same arithmetic whichever
+//! band holds it, so frames are bit-identical for any thread count. With one thread a frame
+//! allocates nothing (once the row scratch has grown);
 //! with more, it runs its bands in a `std::thread::scope` (one spawn per extra thread).
 //!
 //! Noise: a table of [`NOISE_TABLE_BYTES`] N(0, σ²) samples (each one of the 256 quantiles of
@@ -836,20 +838,22 @@ fn add_signed_noise_portable(out: &mut [u8], src: &[u8], noise: &[i8]) {
         }
         return;
     }
-    // Blocks of 32 (one AVX2 operation), then the last 32 bytes (overlapping the block before
-    // them: their bytes are computed from `src` again, so they come out the same) — no
-    // byte-by-byte tail.
-    let blocks = |out: &mut [u8], src: &[u8], noise: &[i8]| {
-        let it = out.chunks_exact_mut(32).zip(src.chunks_exact(32));
-        for ((o, v), z) in it.zip(noise.chunks_exact(32)) {
-            for k in 0..32 {
-                add(&mut o[k], v[k], z[k]);
+    // Blocks of 128 and of 32 (four and one AVX2 operations), then the last 32 bytes
+    // (overlapping the block before them: their bytes are computed from `src` again, so they
+    // come out the same) — no byte-by-byte tail.
+    fn blocks<const B: usize>(out: &mut [u8], src: &[u8], noise: &[i8]) -> usize {
+        let it = out.chunks_exact_mut(B).zip(src.chunks_exact(B));
+        for ((o, v), z) in it.zip(noise.chunks_exact(B)) {
+            for k in 0..B {
+                o[k] = (((v[k] ^ 0x80) as i8).saturating_add(z[k]) as u8) ^ 0x80;
             }
         }
-    };
-    blocks(&mut out[..n], &src[..n], &noise[..n]);
-    if n % 32 != 0 {
-        blocks(&mut out[n - 32..n], &src[n - 32..n], &noise[n - 32..n]);
+        out.len() / B * B
+    }
+    let done = blocks::<128>(&mut out[..n], &src[..n], &noise[..n]);
+    let done = done + blocks::<32>(&mut out[done..n], &src[done..n], &noise[done..n]);
+    if done < n {
+        blocks::<32>(&mut out[n - 32..n], &src[n - 32..n], &noise[n - 32..n]);
     }
 }
 
