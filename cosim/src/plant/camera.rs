@@ -1205,27 +1205,14 @@ fn paint_row(
     if !(xs.steppable() && ys.steppable()) {
         return paint_spans(ctx, st, segs, lo, &mut row[3 * lo..3 * hi]);
     }
-    let (texture, lut) = (ctx.texture, ctx.lut);
+    let texture = ctx.texture;
     let mut u = lo;
     let mut x = AxisWalk::start(st.fx0, st.dfx, xs, u);
     let mut y = AxisWalk::start(st.fy0, st.dfy, ys, u);
-    for seg in &segs[segs.partition_point(|s| s.end <= lo)..] {
-        if u >= hi {
-            break;
-        }
-        let seg_end = seg.end.min(hi);
-        let (class, shade) = (seg.class & 3, seg.shade);
-        let lut_c: &[[u8; 3]; 1024] = lut[class << 10..(class + 1) << 10]
-            .try_into()
-            .expect("1024 colours");
+    for (seg_end, class, shade) in segments(segs, lo, hi) {
         while u < seg_end {
             let m = texture[y.cell << 8 | x.cell] as usize & 1023;
-            // Unshaded: one table lookup; shaded: the full product.
-            let c = if shade == 256 {
-                lut_c[m]
-            } else {
-                colour(&ctx.bases, class, m as u64, shade as u64)
-            };
+            let c = span_colour(ctx, class, shade, m);
             let stop = x.next.min(y.next).min(seg_end);
             fill_rgb16(row, 3 * u, 3 * stop, c);
             u = stop;
@@ -1268,35 +1255,42 @@ fn rgb_words(c: [u8; 3]) -> [[u8; 8]; 3] {
     [rep as u64, (rep >> 16) as u64, (rep >> 8) as u64].map(u64::to_le_bytes)
 }
 
+/// The segments over columns `lo..hi` as (end clipped to `hi`, class, shade).
+fn segments(segs: &[Seg], lo: usize, hi: usize) -> impl Iterator<Item = (usize, usize, u32)> + '_ {
+    let first = segs.partition_point(|s| s.end <= lo);
+    let last = (segs.partition_point(|s| s.end < hi) + 1).min(segs.len());
+    segs[first.min(last)..last]
+        .iter()
+        .map(move |s| (s.end.min(hi), s.class & 3, s.shade))
+}
+
+/// Colour of a span of class `class`, fixed-point shade `shade` and texture multiplier `m`:
+/// unshaded, one table lookup; shaded, the full product.
+#[inline(always)]
+fn span_colour(ctx: &FrameCtx<'_>, class: usize, shade: u32, m: usize) -> [u8; 3] {
+    if shade == 256 {
+        ctx.lut[(class & 3) << 10 | (m & 1023)]
+    } else {
+        colour(&ctx.bases, class, m as u64, shade as u64)
+    }
+}
+
 /// [`paint_row`] for any texture step: each span's length solved by [`in_cell`] on both axes.
 #[inline(never)]
 fn paint_spans(ctx: &FrameCtx<'_>, st: &RowState, segs: &[Seg], col: usize, dst: &mut [u8]) {
-    let (texture, lut) = (ctx.texture, ctx.lut);
+    let texture = ctx.texture;
     let end = col + dst.len() / 3;
     let mut u = col;
     // Wrapping arithmetic: the same cell as stepping from column 0.
     let mut fx = st.fx0.wrapping_add(st.dfx.wrapping_mul(u as u64));
     let mut fy = st.fy0.wrapping_add(st.dfy.wrapping_mul(u as u64));
     let (dfx, dfy) = (st.dfx, st.dfy);
-    for seg in &segs[segs.partition_point(|s| s.end <= col)..] {
-        if u >= end {
-            break;
-        }
-        let seg_end = seg.end.min(end);
-        let (class, shade) = (seg.class & 3, seg.shade);
-        let lut_c: &[[u8; 3]; 1024] = lut[class << 10..(class + 1) << 10]
-            .try_into()
-            .expect("1024 colours");
+    for (seg_end, class, shade) in segments(segs, col, end) {
         while u < seg_end {
             let ix = (fx >> 32) as usize & 255;
             let iy = (fy >> 32) as usize & 255;
             let m = texture[iy << 8 | ix] as usize & 1023;
-            // Unshaded: one table lookup; shaded: the full product.
-            let c = if shade == 256 {
-                lut_c[m]
-            } else {
-                colour(&ctx.bases, class, m as u64, shade as u64)
-            };
+            let c = span_colour(ctx, class, shade, m);
             let n = in_cell(fx, dfx, seg_end - u).min(in_cell(fy, dfy, seg_end - u));
             fill_rgb(&mut dst[3 * (u - col)..3 * (u - col + n)], c);
             u += n;
@@ -1474,11 +1468,8 @@ mod tests {
         assert!((sd - 4.0).abs() < 0.3, "{sd}");
     }
 
-    /// The frame's bytes do not depend on the render thread count, with noise, shadows,
-    /// footprints, a turn of the track, a moving robot and frame sizes whose height does not
-    /// divide by the thread count.
-    #[test]
-    fn frames_are_identical_for_any_thread_count() {
+    /// A turn of the track, textured soil, an obstacle and a trunk, two overlapping shadows.
+    fn busy_world() -> World {
         let mut w = world();
         w.track = Track::from_points(
             &[[-1.0, 0.0], [1.0, 0.0], [2.0, 0.6], [20.0, 0.6]],
@@ -1501,6 +1492,15 @@ mod tests {
             radius_m: 0.1,
             brightness: 0.7,
         });
+        w
+    }
+
+    /// The frame's bytes do not depend on the render thread count, with noise, shadows,
+    /// footprints, a turn of the track, a moving robot and frame sizes whose height does not
+    /// divide by the thread count.
+    #[test]
+    fn frames_are_identical_for_any_thread_count() {
+        let w = busy_world();
         for (wd, ht) in [(160, 121), (97, 37), (64, 9)] {
             let frames = |threads: usize| {
                 let mut r = CameraRenderer::new(model(wd, ht), 3.0, 7);
@@ -1536,17 +1536,21 @@ mod tests {
         }
     }
 
-    /// A span from `in_cell` is exactly the pixels that stepping one by one keeps in the cell
-    /// (so painting spans gives the old per-pixel stepping's bytes).
-    #[test]
-    fn in_cell_spans_equal_stepping_pixel_by_pixel() {
-        let mut state = 0x1234_5678_9abc_def0u64;
-        let mut next = || {
+    /// A 64-bit linear congruential sequence from `seed` (test cases).
+    fn lcg(mut state: u64) -> impl FnMut() -> u64 {
+        move || {
             state = state
                 .wrapping_mul(6_364_136_223_846_793_005)
                 .wrapping_add(1_442_695_040_888_963_407);
             state
-        };
+        }
+    }
+
+    /// A span from `in_cell` is exactly the pixels that stepping one by one keeps in the cell
+    /// (so painting spans gives the old per-pixel stepping's bytes).
+    #[test]
+    fn in_cell_spans_equal_stepping_pixel_by_pixel() {
+        let mut next = lcg(0x1234_5678_9abc_def0u64);
         let mut cases = vec![
             (0, 0, 7),
             (0xFFFF_FFFF, 1, 9),
@@ -1597,13 +1601,7 @@ mod tests {
     /// pixel of both signs, zero, and starts anywhere in a cell.
     #[test]
     fn axis_walk_equals_stepping_pixel_by_pixel() {
-        let mut state = 0x0bad_5eed_1234_5678u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            state
-        };
+        let mut next = lcg(0x0bad_5eed_1234_5678u64);
         let mut cases = vec![
             (0, 0, 0),
             (0xFFFF_FFFF, 1, 3),
@@ -1685,33 +1683,16 @@ mod tests {
 
     /// Frames equal the per-pixel reference byte for byte: turns of the track, footprints,
     /// overlapping shadows, textured soil (cells from far below to far above a pixel, so both
-    /// the cell walk and the span solver paint), the horizon, both noise tables, 1 and 2
-    /// threads, several frame sizes and poses.
+    /// the cell walk and the span solver paint), both noise tables, 1 and 2 threads, several
+    /// frame sizes, poses and gains.
     #[test]
     fn frames_equal_the_per_pixel_reference() {
-        let mut w = world();
-        w.track = Track::from_points(
-            &[[-1.0, 0.0], [1.0, 0.0], [2.0, 0.6], [20.0, 0.6]],
-            0.35,
-            BLUE,
-        )
-        .unwrap();
-        w.ground.texture_contrast = 0.3;
-        w.obstacles
-            .push(Obstacle::cylinder(ObstacleKind::Obstacle, [1.2, 0.1], 0.1).unwrap());
-        w.obstacles
-            .push(Obstacle::cylinder(ObstacleKind::Trunk, [1.0, -0.3], 0.15).unwrap());
-        for (c, r, b) in [
-            ([1.1, 0.0], 0.2, 0.6),
-            ([0.9, 0.1], 0.1, 0.7),
-            ([2.0, 0.5], 0.8, 0.8),
-        ] {
-            w.shadows.push(Shadow {
-                center: c,
-                radius_m: r,
-                brightness: b,
-            });
-        }
+        let mut w = busy_world();
+        w.shadows.push(Shadow {
+            center: [2.0, 0.5],
+            radius_m: 0.8,
+            brightness: 0.8,
+        });
         let mut checked = 0;
         for (wd, ht, sigma, cell_m, threads) in [
             (640, 480, 3.0, 0.03, 1),
