@@ -1683,8 +1683,8 @@ mod tests {
 
     /// Frames equal the per-pixel reference byte for byte: turns of the track, footprints,
     /// overlapping shadows, textured soil (cells from far below to far above a pixel, so both
-    /// the cell walk and the span solver paint), both noise tables, 1 and 2 threads, several
-    /// frame sizes, poses and gains.
+    /// the cell walk and the span solver paint), both noise tables and none, 1 to 3 threads,
+    /// several frame sizes, poses and gains.
     #[test]
     fn frames_equal_the_per_pixel_reference() {
         let mut w = busy_world();
@@ -1698,6 +1698,7 @@ mod tests {
             (640, 480, 3.0, 0.03, 1),
             (160, 121, 60.0, 0.002, 2),
             (97, 37, 3.0, 0.5, 1),
+            (64, 48, 0.0, 0.05, 3),
         ] {
             w.ground.texture_cell_m = cell_m;
             let mut fast = CameraRenderer::new(model(wd, ht), sigma, 7);
@@ -1719,7 +1720,7 @@ mod tests {
                 checked += 1;
             }
         }
-        assert_eq!(checked, 12);
+        assert_eq!(checked, 16);
     }
 
     /// `rem_2_40` equals `rem_euclid(2^40)` (as a value, and as the `u64` it is cast to), on
