@@ -8,13 +8,13 @@
 use crate::Config;
 use crate::math::Point2;
 use crate::vision::camera::{CameraModel, UndistortMap};
-use crate::vision::erosion::{ErosionScratch, erode_diamond};
+use crate::vision::erosion::{ErosionScratch, erode_binary_diamond};
 use crate::vision::frame::{FrameError, FrameView, PixelFormat};
 use crate::vision::fuzzy::{RuleTable, defuzzify, memberships};
-use crate::vision::hue::{ChromaCount, hue_row};
+use crate::vision::hue::{ChromaCount, hue_row_counting};
 use crate::vision::mean_filter::{MeanScratch, mean_filter_streaming};
 use crate::vision::otsu::{
-    HistogramParts, binarize, bottom_centre_is_above, class_means, otsu_threshold,
+    PairHistogram, binarize, bottom_centre_is_above, class_means, otsu_threshold,
 };
 use crate::vision::scan_lines::{ScanLine, scan_lines};
 use crate::vision::track_geometry::{
@@ -184,6 +184,7 @@ pub struct VisionPipeline {
     eroded: Vec<u8>,
     erosion: ErosionScratch,
     mean_scratch: MeanScratch,
+    histogram: PairHistogram,
     runs: Vec<TrackRun>,
     ground: Vec<Point2>,
     outcome: VisionOutcome,
@@ -208,6 +209,7 @@ impl VisionPipeline {
             eroded: Vec::new(),
             erosion: ErosionScratch::default(),
             mean_scratch: MeanScratch::default(),
+            histogram: PairHistogram::default(),
             runs: Vec::new(),
             ground: Vec::new(),
             outcome: VisionOutcome::empty(),
@@ -342,7 +344,6 @@ impl VisionPipeline {
         // row is filtered while still in cache; the hue plane is kept whole for dumps. The
         // washed-out test samples the same frame rows as they go by.
         let mut chroma = ChromaCount::default();
-        let mut hist_parts = HistogramParts::default();
         let min_chroma = self.cfg.min_chroma;
         mean_filter_streaming(
             &mut self.hue,
@@ -351,15 +352,12 @@ impl VisionPipeline {
             sp.window as usize,
             &mut self.mean,
             &mut self.mean_scratch,
-            |y, row| {
-                hue_row(&src, y, row);
-                chroma.add_row(&src, y, min_chroma, CHROMA_SAMPLE_STEP);
-            },
-            |row| hist_parts.add(row),
+            |y, row| hue_row_counting(&src, y, row, min_chroma, CHROMA_SAMPLE_STEP, &mut chroma),
+            |row| self.histogram.add(row),
         );
         // Stages 3–5: Otsu (Eq. 24), binarisation, erosion (Eq. 25).
         let mut hist = [0u32; 256];
-        hist_parts.finish(&mut hist);
+        self.histogram.finish(&mut hist);
         let otsu = otsu_threshold(&hist, self.cfg.otsu_tie);
         let means = class_means(&hist, otsu.cut);
         let above = match self.cfg.track_polarity {
@@ -383,7 +381,8 @@ impl VisionPipeline {
             // No split exists: nothing is track.
             self.binary.fill(0);
         }
-        let track_pixels = erode_diamond(
+        // `binarize` writes 0/1: the packing can read bit 0 as it is.
+        let track_pixels = erode_binary_diamond(
             &self.binary,
             w,
             h,
@@ -727,6 +726,60 @@ mod tests {
             q.process(&packed_frame(w, h, PixelFormat::Rgb8, &data)),
             Err(VisionError::Camera(_))
         ));
+    }
+
+    /// The fused pipeline (hue and chroma in one row loop, rows streamed into the mean filter,
+    /// the pair histogram, 0/1 erosion) against the stages one by one through their plain entry
+    /// points, on clean, noisy and odd-sized frames, frame after frame through one pipeline.
+    #[test]
+    fn fused_stages_equal_the_plain_stage_functions() {
+        use crate::vision::erosion::erode_diamond;
+        use crate::vision::hue::{chromatic_fraction, hue_plane};
+        use crate::vision::mean_filter::mean_filter;
+        use crate::vision::otsu::histogram;
+        let cfg = Config::default();
+        let mut p = VisionPipeline::new(&cfg);
+        let mut x = 0x5eed_u64;
+        for (w, h, offset, noise) in [
+            (160u32, 120u32, 0.0, 0u8),
+            (160, 120, 0.05, 40),
+            (97, 61, -0.04, 90),
+            (200, 150, 0.1, 255),
+            (160, 120, 0.02, 20),
+        ] {
+            let mut img = render(w, h, offset, 0.1, 1.0);
+            for v in &mut img {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                *v = v.wrapping_add((x as u8) % noise.max(1));
+            }
+            let frame = packed_frame(w, h, PixelFormat::Rgb8, &img);
+            let o = p.process(&frame).unwrap().clone();
+            let (w, h) = (w as usize, h as usize);
+            let (mut hue, mut mean, mut bin, mut ero) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            hue_plane(&frame, &mut hue).unwrap();
+            let win = cfg.vision.mean_window_for(w as u32, h as u32) as usize;
+            mean_filter(&hue, w, h, win, &mut mean, &mut MeanScratch::default());
+            let mut hist = [0u32; 256];
+            histogram(&mean, &mut hist);
+            let otsu = otsu_threshold(&hist, cfg.vision.otsu_tie);
+            binarize(&mean, otsu.cut, o.track_above, &mut bin);
+            if !otsu.valid {
+                bin.fill(0);
+            }
+            let r = cfg.vision.diamond_radius_for(w as u32, h as u32);
+            let count = erode_diamond(&bin, w, h, r, &mut ero, &mut ErosionScratch::default());
+            assert_eq!(p.hue_plane(), &hue[..], "hue {w}x{h}");
+            assert_eq!(p.mean_plane(), &mean[..], "mean {w}x{h}");
+            assert_eq!(p.binary_mask(), &bin[..], "binary {w}x{h}");
+            assert_eq!(p.eroded_mask(), &ero[..], "eroded {w}x{h}");
+            assert_eq!((o.hue_threshold, o.track_pixels), (otsu.level, count));
+            let washed = chromatic_fraction(&frame, cfg.vision.min_chroma, CHROMA_SAMPLE_STEP)
+                < cfg.vision.min_chromatic_fraction;
+            assert_eq!(o.status == TrackStatus::WashedOut, washed && otsu.valid);
+        }
     }
 
     #[test]
