@@ -17,13 +17,15 @@
 //! Per frame: one pass culls the track edges, footprints and shadows to those near the frame's
 //! ground footprint. Then each band of output rows (one per render thread, see
 //! [`CameraRenderer::set_threads`]) walks its runs grouped by virtual row: per virtual row the
-//! class and shade intervals are solved once, and each run is coloured straight into the frame,
-//! one colour per span of pixels sharing class, shade and texture cell (the span's length is
-//! solved exactly from the 32.32 fixed-point texture step, so it equals stepping pixel by
-//! pixel); a last pass adds the noise with saturating byte arithmetic (vectorised by the
-//! compiler). Every output pixel is coloured by the same arithmetic whichever band holds it, so
-//! frames are bit-identical for any thread count. With one thread a frame allocates nothing (once
-//! the row scratch has grown);
+//! class and shade intervals are solved once and cut the row into segments of one class and
+//! shade; the columns the group's runs need are painted into a row buffer, one colour per span
+//! of pixels sharing segment and texture cell (the cell crossings are walked exactly in the
+//! 32.32 fixed-point texture step, so a span equals stepping pixel by pixel), each span as whole
+//! 16-pixel groups that the next span overwrites; then each run is copied from the row buffer
+//! into the frame with its noise added (saturating byte arithmetic, AVX2 where available), so
+//! the frame is written once. Every output pixel is coloured by the same arithmetic whichever
+//! band holds it, so frames are bit-identical for any thread count. With one thread a frame
+//! allocates nothing (once the row scratch has grown);
 //! with more, it runs its bands in a `std::thread::scope` (one spawn per extra thread).
 //!
 //! Noise: a table of [`NOISE_TABLE_BYTES`] N(0, σ²) samples (each one of the 256 quantiles of
@@ -169,14 +171,17 @@ struct Band {
     row0: usize,
     row1: usize,
     runs: Vec<Run>,
-    class_row: Vec<u8>,
-    /// Shadow brightness per column (1 outside the row's shaded range between rows).
-    shade_row: Vec<f32>,
-    /// `shade_row` in fixed point (256 = 1; 256 outside the shaded range between rows).
-    shade_fixed: Vec<u32>,
-    /// Columns where the current row's class or shade may change, sorted.
-    cuts: Vec<usize>,
+    /// The current virtual row's class and shadow intervals and segments.
+    scratch: RowScratch,
+    /// The current virtual row's colours (RGB, [`ROW_SLACK_PX`] pixels beyond the last column;
+    /// at least a frame row).
+    row_rgb: Vec<u8>,
+    /// This frame's noise-table offset of each noise block the band's bytes fall in.
+    noise_at: Vec<usize>,
 }
+
+/// Pixels the row buffer holds beyond the virtual row: [`paint_row`] fills whole groups of 16.
+const ROW_SLACK_PX: usize = 16;
 
 /// The camera renderer, sized once for one camera model.
 #[derive(Debug, Clone)]
@@ -200,8 +205,10 @@ pub struct CameraRenderer {
     /// contrast used.
     texture: Vec<u16>,
     /// Colour of an unshaded pixel of class `c` and texture multiplier `m` at the current
-    /// frame's gain: `colour_lut[c << 10 | m]` (rebuilt per frame, 4096 entries).
+    /// frame's gain: `colour_lut[c << 10 | m]` (4096 entries, rebuilt when the base colours
+    /// times the gain, `lut_bases`, change).
     colour_lut: Vec<[u8; 3]>,
+    lut_bases: Option<[[u64; 3]; 4]>,
     texture_contrast: f64,
     /// Track edges, obstacles and shadows near the current frame's ground footprint.
     near_edges: Vec<usize>,
@@ -468,6 +475,7 @@ impl CameraRenderer {
             noise,
             texture: Vec::new(),
             colour_lut: vec![[0; 3]; 4096],
+            lut_bases: None,
             texture_contrast: f64::NAN,
             near_edges: Vec::new(),
             near_obstacles: Vec::new(),
@@ -518,10 +526,9 @@ impl CameraRenderer {
                     row0,
                     row1,
                     runs,
-                    class_row: vec![0; vw],
-                    shade_row: vec![1.0; vw],
-                    shade_fixed: vec![256; vw],
-                    cuts: Vec::new(),
+                    scratch: RowScratch::default(),
+                    row_rgb: vec![0; 3 * (vw.max(w) + ROW_SLACK_PX)],
+                    noise_at: Vec::new(),
                 }
             })
             .collect();
@@ -562,6 +569,38 @@ impl CameraRenderer {
     /// Renders what the camera sees from a robot at `robot` in `world` with a lighting `gain`
     /// (1 = nominal) into the internal frame buffer.
     pub fn render(&mut self, world: &World, robot: Pose2, gain: f64) {
+        let (ctx, bands, frame) = self.prepare(world, robot, gain);
+        if let [band] = bands {
+            band.render(&ctx, frame);
+        } else {
+            std::thread::scope(|scope| {
+                // Each band's output rows, split off the frame in order.
+                let mut rest = &mut frame[..];
+                let mut bands = bands.iter_mut();
+                let first = bands.next().expect("bands");
+                let (first_out, tail) =
+                    rest.split_at_mut((first.row1 - first.row0) * ctx.frame_w * 3);
+                rest = tail;
+                for band in bands {
+                    let (out, tail) = rest.split_at_mut((band.row1 - band.row0) * ctx.frame_w * 3);
+                    rest = tail;
+                    let ctx = &ctx;
+                    scope.spawn(move || band.render(ctx, out));
+                }
+                first.render(&ctx, first_out);
+            });
+        }
+        self.frame_no += 1;
+    }
+
+    /// The per-frame part of [`CameraRenderer::render`] before the bands are coloured: texture
+    /// and colour tables, culling; returns what the bands read, the bands and the frame.
+    fn prepare<'a>(
+        &'a mut self,
+        world: &'a World,
+        robot: Pose2,
+        gain: f64,
+    ) -> (FrameCtx<'a>, &'a mut [Band], &'a mut [u8]) {
         let (s, c) = robot.heading_rad.sin_cos();
         let to_world = |p: [f64; 2]| {
             [
@@ -590,8 +629,11 @@ impl CameraRenderer {
         let gain_fixed = (gain.clamp(0.0, 64.0) * 256.0) as u64;
         let bases = [ground.rgb, track.rgb, OBSTACLE_RGB, TRUNK_RGB]
             .map(|rgb| rgb.map(|v| v as u64 * gain_fixed));
-        for (i, e) in self.colour_lut.iter_mut().enumerate() {
-            *e = colour(&bases, i >> 10, (i & 1023) as u64, 256);
+        if self.lut_bases != Some(bases) {
+            self.lut_bases = Some(bases);
+            for (i, e) in self.colour_lut.iter_mut().enumerate() {
+                *e = colour(&bases, i >> 10, (i & 1023) as u64, 256);
+            }
         }
         let gain = gain.max(0.0) as f32;
         let horizon = HORIZON_RGB.map(|v| (v as f32 * gain).min(255.0) as u8);
@@ -656,27 +698,7 @@ impl CameraRenderer {
             rng: self.rng,
             frame_no: self.frame_no,
         };
-        if let [band] = &mut self.bands[..] {
-            band.render(&ctx, &mut self.frame);
-        } else {
-            std::thread::scope(|scope| {
-                // Each band's output rows, split off the frame in order.
-                let mut rest = &mut self.frame[..];
-                let mut bands = self.bands.iter_mut();
-                let first = bands.next().expect("bands");
-                let (first_out, tail) =
-                    rest.split_at_mut((first.row1 - first.row0) * ctx.frame_w * 3);
-                rest = tail;
-                for band in bands {
-                    let (out, tail) = rest.split_at_mut((band.row1 - band.row0) * ctx.frame_w * 3);
-                    rest = tail;
-                    let ctx = &ctx;
-                    scope.spawn(move || band.render(ctx, out));
-                }
-                first.render(&ctx, first_out);
-            });
-        }
-        self.frame_no += 1;
+        (ctx, &mut self.bands, &mut self.frame)
     }
 
     /// The robot-frame ground point seen at output pixel (u, v), through the same model.
@@ -704,7 +726,16 @@ impl Band {
     /// Colours the band's output rows from their virtual rows (through the lens map's runs)
     /// into `out` and adds their noise.
     fn render(&mut self, ctx: &FrameCtx<'_>, out: &mut [u8]) {
-        let (frame, _) = out.as_chunks_mut::<3>();
+        // Noise: each frame block adds a window of the table at an offset drawn for (frame,
+        // block); the band's bytes are in blocks `first_block..`.
+        let start = self.row0 * ctx.frame_w * 3;
+        let first_block = start / NOISE_BLOCK_BYTES;
+        self.noise_at.clear();
+        if !matches!(ctx.noise, NoiseTable::None) && !out.is_empty() {
+            let last_block = (start + out.len() - 1) / NOISE_BLOCK_BYTES;
+            self.noise_at
+                .extend((first_block..=last_block).map(|b| noise_offset(ctx, b)));
+        }
         let mut runs = &self.runs[..];
         while let Some(first) = runs.first() {
             let n = runs.iter().take_while(|r| r.row == first.row).count();
@@ -720,74 +751,109 @@ impl Band {
                 } else {
                     ctx.horizon
                 };
+                let len = group.iter().map(|r| r.len).max().unwrap_or(0) as usize;
+                fill_rgb(&mut self.row_rgb[..3 * len], fill);
                 for r in group {
-                    frame[r.dst as usize..(r.dst + r.len) as usize].fill(fill);
+                    let src = &self.row_rgb[..3 * r.len as usize];
+                    put(ctx, &self.noise_at, start, out, 3 * r.dst as usize, src);
                 }
                 continue;
             };
-            let st = row_setup(
-                ctx,
-                geom,
-                &mut self.class_row,
-                &mut self.shade_row,
-                &mut self.shade_fixed,
-                &mut self.cuts,
-            );
+            let st = row_setup(ctx, geom, &mut self.scratch);
+            // The virtual columns the runs need, painted once into the row buffer, then each
+            // run copied out of it with its noise.
+            let lo = group.iter().map(|r| r.col).min().unwrap_or(0) as usize;
+            let hi = group.iter().map(|r| r.col + r.len).max().unwrap_or(0) as usize;
+            paint_row(ctx, &st, &self.scratch.segs, lo, hi, &mut self.row_rgb);
             for r in group {
-                let dst = &mut frame[r.dst as usize..(r.dst + r.len) as usize];
-                let (cls, shade, cuts) = (&self.class_row, &self.shade_fixed, &self.cuts);
-                paint(ctx, &st, cls, shade, cuts, r.col as usize, dst);
-            }
-            if st.slo < st.shi {
-                self.shade_fixed[st.slo..st.shi].fill(256);
-            }
-        }
-        // Noise: each frame block adds a window of the table at an offset drawn for (frame,
-        // block); the band adds the part of each block that falls in its rows.
-        if !matches!(ctx.noise, NoiseTable::None) {
-            let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
-            let start = self.row0 * ctx.frame_w * 3;
-            let mut at = 0;
-            while at < out.len() {
-                let byte = start + at;
-                let block = byte / NOISE_BLOCK_BYTES;
-                let in_block = byte % NOISE_BLOCK_BYTES;
-                let len = (NOISE_BLOCK_BYTES - in_block).min(out.len() - at);
-                let off = (ctx.rng.bits(ctx.frame_no << 32 | 1 << 31 | block as u64) % span)
-                    as usize
-                    + in_block;
-                let out = &mut out[at..at + len];
-                match ctx.noise {
-                    NoiseTable::None => {}
-                    NoiseTable::Signed(t) => add_signed_noise(out, &t[off..off + len]),
-                    NoiseTable::Split(pos, neg) => {
-                        let (pos, neg) = (&pos[off..off + len], &neg[off..off + len]);
-                        for ((b, &p), &n) in out.iter_mut().zip(pos).zip(neg) {
-                            *b = b.saturating_add(p).saturating_sub(n);
-                        }
-                    }
-                }
-                at += len;
+                let (col, len) = (3 * r.col as usize, 3 * r.len as usize);
+                let src = &self.row_rgb[col..col + len];
+                put(ctx, &self.noise_at, start, out, 3 * r.dst as usize, src);
             }
         }
     }
 }
 
-/// Adds signed noise `n` to the bytes of `out` with saturation (`v ^ 0x80` turns the unsigned
-/// byte into a signed one and back). Compiled for the baseline and for AVX2 (32 bytes per
+/// Writes `src` into the band's bytes `out` at `dst` with the noise of those bytes (the band
+/// starts at frame byte `start`; `noise_at[k]`: the table offset of the band's k-th block).
+fn put(
+    ctx: &FrameCtx<'_>,
+    noise_at: &[usize],
+    start: usize,
+    out: &mut [u8],
+    dst: usize,
+    src: &[u8],
+) {
+    let out = &mut out[dst..dst + src.len()];
+    if let NoiseTable::None = ctx.noise {
+        out.copy_from_slice(src);
+        return;
+    }
+    let first_block = start / NOISE_BLOCK_BYTES;
+    let mut at = 0;
+    while at < src.len() {
+        let byte = start + dst + at;
+        let in_block = byte % NOISE_BLOCK_BYTES;
+        let len = (NOISE_BLOCK_BYTES - in_block).min(src.len() - at);
+        let off = noise_at[byte / NOISE_BLOCK_BYTES - first_block] + in_block;
+        let (out, src) = (&mut out[at..at + len], &src[at..at + len]);
+        match ctx.noise {
+            NoiseTable::None => {}
+            NoiseTable::Signed(t) => add_signed_noise(out, src, &t[off..off + len]),
+            NoiseTable::Split(pos, neg) => {
+                let (pos, neg) = (&pos[off..off + len], &neg[off..off + len]);
+                for (((b, &v), &p), &n) in out.iter_mut().zip(src).zip(pos).zip(neg) {
+                    *b = v.saturating_add(p).saturating_sub(n);
+                }
+            }
+        }
+        at += len;
+    }
+}
+
+/// Where in the noise table the window of frame block `block` (of [`NOISE_BLOCK_BYTES`]) starts.
+fn noise_offset(ctx: &FrameCtx<'_>, block: usize) -> usize {
+    let span = (NOISE_TABLE_BYTES - NOISE_BLOCK_BYTES) as u64;
+    (ctx.rng.bits(ctx.frame_no << 32 | 1 << 31 | block as u64) % span) as usize
+}
+
+/// Writes the bytes of `src` plus signed noise `noise` into `out` with saturation (`v ^ 0x80`
+/// turns the unsigned byte into a signed one and back). Compiled for the baseline and for AVX2 (32 bytes per
 /// instruction), dispatched at run time; integer arithmetic, so the bytes are the same on every
 /// CPU.
 #[multiversion::multiversion(targets("x86_64+avx2"))]
-fn add_signed_noise(out: &mut [u8], noise: &[i8]) {
-    add_signed_noise_portable(out, noise)
+fn add_signed_noise(out: &mut [u8], src: &[u8], noise: &[i8]) {
+    add_signed_noise_portable(out, src, noise)
 }
 
 /// The body of [`add_signed_noise`], inlined into each version; called directly it is the
 /// baseline build (the tests run both).
 #[inline(always)]
-fn add_signed_noise_portable(out: &mut [u8], noise: &[i8]) {
-    for (b, &n) in out.iter_mut().zip(noise) {
-        *b = (((*b ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80;
+fn add_signed_noise_portable(out: &mut [u8], src: &[u8], noise: &[i8]) {
+    let add = |b: &mut u8, v: u8, n: i8| *b = (((v ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80;
+    let n = out.len().min(src.len()).min(noise.len());
+    if n < 32 {
+        for ((b, &v), &z) in out.iter_mut().zip(src).zip(noise) {
+            add(b, v, z);
+        }
+        return;
+    }
+    // Blocks of 128 and of 32 (four and one AVX2 operations), then the last 32 bytes
+    // (overlapping the block before them: their bytes are computed from `src` again, so they
+    // come out the same) — no byte-by-byte tail.
+    fn blocks<const B: usize>(out: &mut [u8], src: &[u8], noise: &[i8]) -> usize {
+        let it = out.chunks_exact_mut(B).zip(src.chunks_exact(B));
+        for ((o, v), z) in it.zip(noise.chunks_exact(B)) {
+            for k in 0..B {
+                o[k] = (((v[k] ^ 0x80) as i8).saturating_add(z[k]) as u8) ^ 0x80;
+            }
+        }
+        out.len() / B * B
+    }
+    let done = blocks::<128>(&mut out[..n], &src[..n], &noise[..n]);
+    let done = done + blocks::<32>(&mut out[done..n], &src[done..n], &noise[done..n]);
+    if done < n {
+        blocks::<32>(&mut out[n - 32..n], &src[n - 32..n], &noise[n - 32..n]);
     }
 }
 
@@ -798,21 +864,60 @@ struct RowState {
     fy0: u64,
     dfx: u64,
     dfy: u64,
-    /// Shaded columns `[slo, shi)` (empty when `slo >= shi`).
-    slo: usize,
-    shi: usize,
+    /// The same steps as cell walks (for [`paint`]).
+    x_step: AxisStep,
+    y_step: AxisStep,
 }
 
-/// Solves one virtual ground row: its pixel classes into `class_row`, shadow shades into
-/// `shade_fixed` (in the returned shaded range only) and its texture stepping.
-fn row_setup(
-    ctx: &FrameCtx<'_>,
-    geom: RowGeom,
-    class_row: &mut [u8],
-    shade_row: &mut [f32],
-    shade_fixed: &mut [u32],
-    cuts: &mut Vec<usize>,
-) -> RowState {
+/// A stretch of a virtual row with one class and one shade: columns from the previous
+/// segment's `end` (0 for the first) to `end`.
+#[derive(Debug, Clone, Copy)]
+struct Seg {
+    end: usize,
+    class: usize,
+    /// Shadow brightness in fixed point (256 = 1).
+    shade: u32,
+}
+
+/// One virtual row's column intervals and the segments they cut it into, from [`row_setup`].
+#[derive(Debug, Clone, Default)]
+struct RowScratch {
+    /// Class fills `[lo, hi)` in drawing order (a later one covers an earlier one; Ground
+    /// elsewhere).
+    class_iv: Vec<(usize, usize, u8)>,
+    /// Shadow intervals `[lo, hi)` and their brightness, in the world's order.
+    shade_iv: Vec<(usize, usize, f32)>,
+    /// Ends of all those intervals, sorted, with 0 and the row width.
+    cuts: Vec<usize>,
+    /// The row between consecutive cuts, where class and shade are constant.
+    segs: Vec<Seg>,
+}
+
+impl RowScratch {
+    /// Class and fixed-point shade of column `u`: the last class fill holding it (else
+    /// Ground); the product of the brightness of the shadows holding it, in order, in `f32`
+    /// from 1, times 256 (truncated).
+    fn at(&self, u: usize) -> (usize, u32) {
+        let mut class = Class::Ground as u8;
+        for &(lo, hi, c) in &self.class_iv {
+            if lo <= u && u < hi {
+                class = c;
+            }
+        }
+        let mut v = 1.0f32;
+        for &(lo, hi, b) in &self.shade_iv {
+            if lo <= u && u < hi {
+                v *= b;
+            }
+        }
+        (class as usize, (v * 256.0) as u32)
+    }
+}
+
+/// Solves one virtual ground row: its class fills and shadow intervals, the segments they cut
+/// it into (into `rs`), and its texture stepping.
+#[inline(never)]
+fn row_setup(ctx: &FrameCtx<'_>, geom: RowGeom, rs: &mut RowScratch) -> RowState {
     let w = ctx.virt_w;
     let world = ctx.world;
     let (pts, half) = (ctx.pts, ctx.half);
@@ -834,9 +939,11 @@ fn row_setup(
             && p[1].max(q[1]) >= ry0 - pad
             && p[1].min(q[1]) <= ry1 + pad
     };
-    class_row.fill(Class::Ground as u8);
-    cuts.clear();
-    cuts.extend([0, w]);
+    rs.class_iv.clear();
+    rs.shade_iv.clear();
+    let RowScratch {
+        class_iv, shade_iv, ..
+    } = rs;
     // Track band: one rectangle per edge, one disc per joint.
     for &k in ctx.near_edges {
         let (p, q) = (pts[k], pts[k + 1]);
@@ -851,15 +958,13 @@ fn row_setup(
         let across = affine_interval(-ax * ty + ay * tx, -b[0] * ty + b[1] * tx, -half, half);
         if let (Some(i1), Some(i2)) = (along, across) {
             let (lo, hi) = columns((i1.0.max(i2.0), i1.1.min(i2.1)), w);
-            class_row[lo..hi].fill(Class::Track as u8);
-            cuts.extend([lo, hi]);
+            class_iv.push((lo, hi, Class::Track as u8));
         }
         if k > 0
             && let Some(iv) = disc_interval(a, b, p, half)
         {
             let (lo, hi) = columns(iv, w);
-            class_row[lo..hi].fill(Class::Track as u8);
-            cuts.extend([lo, hi]);
+            class_iv.push((lo, hi, Class::Track as u8));
         }
     }
     for &i in ctx.near_obstacles {
@@ -875,12 +980,9 @@ fn row_setup(
             } else {
                 Class::Obstacle
             };
-            class_row[lo..hi].fill(cls as u8);
-            cuts.extend([lo, hi]);
+            class_iv.push((lo, hi, cls as u8));
         }
     }
-    // Shaded columns [slo, shi): only there do shade_row and shade_fixed differ from 1.
-    let (mut slo, mut shi) = (w, 0);
     for &i in ctx.near_shadows {
         let sh = &world.shadows[i];
         if !near_row(sh.center, sh.center, sh.radius_m) {
@@ -888,38 +990,139 @@ fn row_setup(
         }
         if let Some(iv) = disc_interval(a, b, sh.center, sh.radius_m) {
             let (lo, hi) = columns(iv, w);
-            cuts.extend([lo, hi]);
             if lo < hi {
-                (slo, shi) = (slo.min(lo), shi.max(hi));
+                shade_iv.push((lo, hi, sh.brightness as f32));
             }
-            for v in &mut shade_row[lo..hi] {
-                *v *= sh.brightness as f32;
-            }
-        }
-    }
-    if slo < shi {
-        for (f, v) in shade_fixed[slo..shi]
-            .iter_mut()
-            .zip(&mut shade_row[slo..shi])
-        {
-            *f = (*v * 256.0) as u32;
-            *v = 1.0;
         }
     }
     // Texture cells along the row in 32.32 fixed point: the ground point is affine in u.
     // Fixed-point texture coordinates wrap modulo 2^64; only bits 32..40 are used.
-    let to_fixed = |v: f64| (v * ctx.scale).rem_euclid(1_099_511_627_776.0) as u64;
+    let to_fixed = |v: f64| rem_2_40(v * ctx.scale) as u64;
     let to_step = |v: f64| (v * ctx.scale) as i64 as u64;
     // Between consecutive cuts (ends of fills and shadow intervals) class and shade are constant.
-    cuts.sort_unstable();
-    cuts.dedup();
+    rs.cuts.clear();
+    rs.cuts.extend([0, w]);
+    rs.cuts
+        .extend(rs.class_iv.iter().flat_map(|&(lo, hi, _)| [lo, hi]));
+    rs.cuts
+        .extend(rs.shade_iv.iter().flat_map(|&(lo, hi, _)| [lo, hi]));
+    rs.cuts.sort_unstable();
+    rs.cuts.dedup();
+    rs.segs.clear();
+    for k in 1..rs.cuts.len() {
+        let (class, shade) = rs.at(rs.cuts[k - 1]);
+        rs.segs.push(Seg {
+            end: rs.cuts[k],
+            class,
+            shade,
+        });
+    }
+    let (dfx, dfy) = (to_step(b[0]), to_step(b[1]));
     RowState {
         fx0: to_fixed(a[0]),
         fy0: to_fixed(a[1]),
-        dfx: to_step(b[0]),
-        dfy: to_step(b[1]),
-        slo: slo.min(shi),
-        shi,
+        dfx,
+        dfy,
+        x_step: AxisStep::new(dfx),
+        y_step: AxisStep::new(dfy),
+    }
+}
+
+/// `x.rem_euclid(2^40)` without `fmod`: `x − floor(x / 2^40)·2^40`, the same value (a zero's
+/// sign may differ, which the `as u64` after it does not see). Dividing and
+/// multiplying by a power of two and `floor` are exact; the difference is a multiple of `x`'s
+/// ulp (for |x| < 2^92; beyond, `x` is a multiple of 2^40 and both give 0) below 2^40, so exact
+/// for `x ≥ 0`, and for `x < 0` it is the same real number `fmod` + 2^40 rounds, rounded once
+/// (NaN and infinities give NaN, as `rem_euclid` does).
+fn rem_2_40(x: f64) -> f64 {
+    const P: f64 = 1_099_511_627_776.0;
+    x - (x / P).floor() * P
+}
+
+/// `2^32`: one texture cell in 32.32 fixed point.
+const CELL: u64 = 1 << 32;
+
+/// How one texture axis's cell changes along a row whose fixed-point coordinate steps by `d`
+/// per pixel, with `0 < |d| < 2^32` (less than a cell per pixel: the cell moves by one at each
+/// crossing). Measured in the "mirrored" fraction `g` (the fraction for `d > 0`, `2^32 − 1 −`
+/// fraction for `d < 0`), which grows by `e = |d|` per pixel and crosses at `2^32`: from `g` a
+/// cell lasts `ceil((2^32 − g) / e)` pixels, and after a crossing (`g < e`) exactly
+/// `q + (g < r)` with `q, r = 2^32 / e, 2^32 % e` — no division per crossing.
+#[derive(Clone, Copy)]
+struct AxisStep {
+    /// `|d|` (0: the cell never changes; `>= 2^32`: not steppable this way).
+    e: u64,
+    /// Cell change at a crossing (1 or −1, as a wrapping `usize`).
+    dir: usize,
+    q: usize,
+    r: u64,
+}
+
+impl AxisStep {
+    fn new(d: u64) -> Self {
+        let e = (d as i64).unsigned_abs();
+        let (q, r) = if e > 0 && e < CELL {
+            ((CELL / e) as usize, CELL % e)
+        } else {
+            (0, 0)
+        };
+        AxisStep {
+            e,
+            dir: if (d as i64) < 0 { usize::MAX } else { 1 },
+            q,
+            r,
+        }
+    }
+
+    /// At most one crossing per pixel (or none at all).
+    fn steppable(&self) -> bool {
+        self.e < CELL
+    }
+}
+
+/// One texture axis walked along a run: its cell and the column of its next crossing.
+#[derive(Clone, Copy)]
+struct AxisWalk {
+    /// Texture cell (0..=255) of the current column.
+    cell: usize,
+    /// First column in the next cell (`usize::MAX`: never).
+    next: usize,
+    /// Mirrored fraction at column `next`, after the crossing (in `[0, e)`).
+    g: u64,
+}
+
+impl AxisWalk {
+    /// The walk from column `u` of a row starting at fixed-point `f0` (`f0 + d·u`, wrapping:
+    /// the same cell as stepping from column 0).
+    #[inline(always)]
+    fn start(f0: u64, d: u64, st: &AxisStep, u: usize) -> Self {
+        let f = f0.wrapping_add(d.wrapping_mul(u as u64));
+        let cell = (f >> 32) as usize & 255;
+        if st.e == 0 {
+            return AxisWalk {
+                cell,
+                next: usize::MAX,
+                g: 0,
+            };
+        }
+        let lo = f & 0xFFFF_FFFF;
+        let g = if st.dir == 1 { lo } else { CELL - 1 - lo };
+        // ceil((2^32 − g) / e) ≥ 1 pixels left in this cell; then g + k·e ∈ [2^32, 2^32 + e).
+        let k = (CELL - g).div_ceil(st.e);
+        AxisWalk {
+            cell,
+            next: u + k as usize,
+            g: g + k * st.e - CELL,
+        }
+    }
+
+    /// Moves to the next cell (the walk is at column `next`).
+    #[inline(always)]
+    fn cross(&mut self, st: &AxisStep) {
+        self.cell = self.cell.wrapping_add(st.dir) & 255;
+        let k = st.q + (self.g < st.r) as usize;
+        self.next += k;
+        self.g = self.g + k as u64 * st.e - CELL;
     }
 }
 
@@ -947,45 +1150,149 @@ fn in_cell(f: u64, d: u64, max: usize) -> usize {
     (k as usize).min(max)
 }
 
-/// Colours virtual columns `col..col + dst.len()` of a row set up by [`row_setup`] into `dst`:
-/// one colour per span of pixels that share class, shade and texture cell.
-fn paint(
+/// Fills `dst` (whole RGB pixels) with colour `c`: 8 pixels per three 64-bit stores, the last
+/// (partial) group of 8 written overlapping the one before it, so no pixel-by-pixel tail.
+#[inline(always)]
+fn fill_rgb(dst: &mut [u8], c: [u8; 3]) {
+    let n = dst.len();
+    let [w0, w1, w2] = rgb_words(c);
+    if n >= 24 {
+        let mut chunks = dst.chunks_exact_mut(24);
+        for ch in &mut chunks {
+            ch[..8].copy_from_slice(&w0);
+            ch[8..16].copy_from_slice(&w1);
+            ch[16..].copy_from_slice(&w2);
+        }
+        if !chunks.into_remainder().is_empty() {
+            // The last 8 pixels (they start on a pixel, so at phase 0).
+            let last = &mut dst[n - 24..];
+            last[..8].copy_from_slice(&w0);
+            last[8..16].copy_from_slice(&w1);
+            last[16..].copy_from_slice(&w2);
+        }
+    } else if n >= 9 {
+        // 3 to 7 pixels: bytes [0, 8), [8, 16) when needed, and the last 8 (phase 1 from
+        // the start of a pixel 8 bytes before the end: (n - 8) % 3 == 1).
+        dst[..8].copy_from_slice(&w0);
+        if n > 16 {
+            dst[8..16].copy_from_slice(&w1);
+        }
+        dst[n - 8..].copy_from_slice(&w2);
+    } else {
+        for px in dst.chunks_exact_mut(3) {
+            px.copy_from_slice(&c);
+        }
+    }
+}
+
+/// Colours virtual columns `lo..hi` of a row set up by [`row_setup`] into `row` (RGB, column
+/// `u` at byte `3·u`): one colour per span of pixels that share class, shade and texture cell.
+/// The spans end at the segments' ends and where [`AxisWalk`] says either texture axis crosses into its
+/// next cell (one division per axis per row). Each span is written as whole groups of 16 pixels
+/// ([`fill_rgb16`]): up to 15 pixels past its end, which the next span (or nothing: `row` holds
+/// [`ROW_SLACK_PX`] pixels more than the row) overwrites. Rows stepping a cell or more per
+/// pixel go to [`paint_spans`].
+#[inline(never)]
+fn paint_row(
     ctx: &FrameCtx<'_>,
     st: &RowState,
-    class_row: &[u8],
-    shade_fixed: &[u32],
-    cuts: &[usize],
-    col: usize,
-    dst: &mut [[u8; 3]],
+    segs: &[Seg],
+    lo: usize,
+    hi: usize,
+    row: &mut [u8],
 ) {
-    let (texture, lut) = (ctx.texture, ctx.lut);
-    let end = col + dst.len();
-    let mut next_cut = cuts.partition_point(|&c| c <= col);
+    let (xs, ys) = (&st.x_step, &st.y_step);
+    if !(xs.steppable() && ys.steppable()) {
+        return paint_spans(ctx, st, segs, lo, &mut row[3 * lo..3 * hi]);
+    }
+    let texture = ctx.texture;
+    let mut u = lo;
+    let mut x = AxisWalk::start(st.fx0, st.dfx, xs, u);
+    let mut y = AxisWalk::start(st.fy0, st.dfy, ys, u);
+    for (seg_end, class, shade) in segments(segs, lo, hi) {
+        while u < seg_end {
+            let m = texture[y.cell << 8 | x.cell] as usize & 1023;
+            let c = span_colour(ctx, class, shade, m);
+            let stop = x.next.min(y.next).min(seg_end);
+            fill_rgb16(row, 3 * u, 3 * stop, c);
+            u = stop;
+            if x.next == u {
+                x.cross(xs);
+            }
+            if y.next == u {
+                y.cross(ys);
+            }
+        }
+    }
+}
+
+/// Fills bytes `at..end` of `row` (whole pixels, `at < end`) with colour `c`, and up to 15
+/// pixels more: whole groups of 16 pixels (48 bytes) from `at`; `row` must hold them.
+#[inline(always)]
+fn fill_rgb16(row: &mut [u8], at: usize, end: usize, c: [u8; 3]) {
+    let [w0, w1, w2] = rgb_words(c);
+    let mut pat = [0u8; 48];
+    for (k, w) in [w0, w1, w2, w0, w1, w2].iter().enumerate() {
+        pat[8 * k..8 * k + 8].copy_from_slice(w);
+    }
+    let mut i = at;
+    loop {
+        row[i..i + 48].copy_from_slice(&pat);
+        i += 48;
+        if i >= end {
+            break;
+        }
+    }
+}
+
+/// The 24 bytes of 8 pixels of colour `c`, as three 8-byte words.
+#[inline(always)]
+fn rgb_words(c: [u8; 3]) -> [[u8; 8]; 3] {
+    // The colour repeated five times: byte k of the pattern is c[k % 3], k < 15.
+    let rep = (c[0] as u32 | (c[1] as u32) << 8 | (c[2] as u32) << 16) as u128
+        * (1 | 1 << 24 | 1 << 48 | 1 << 72 | 1 << 96);
+    // Words starting at pattern bytes 0, 8 and 16 (phases 0, 2 and 1 of the colour).
+    [rep as u64, (rep >> 16) as u64, (rep >> 8) as u64].map(u64::to_le_bytes)
+}
+
+/// The segments over columns `lo..hi` as (end clipped to `hi`, class, shade).
+fn segments(segs: &[Seg], lo: usize, hi: usize) -> impl Iterator<Item = (usize, usize, u32)> + '_ {
+    let first = segs.partition_point(|s| s.end <= lo);
+    let last = (segs.partition_point(|s| s.end < hi) + 1).min(segs.len());
+    segs[first.min(last)..last]
+        .iter()
+        .map(move |s| (s.end.min(hi), s.class & 3, s.shade))
+}
+
+/// Colour of a span of class `class`, fixed-point shade `shade` and texture multiplier `m`:
+/// unshaded, one table lookup; shaded, the full product.
+#[inline(always)]
+fn span_colour(ctx: &FrameCtx<'_>, class: usize, shade: u32, m: usize) -> [u8; 3] {
+    if shade == 256 {
+        ctx.lut[(class & 3) << 10 | (m & 1023)]
+    } else {
+        colour(&ctx.bases, class, m as u64, shade as u64)
+    }
+}
+
+/// [`paint_row`] for any texture step: each span's length solved by [`in_cell`] on both axes.
+#[inline(never)]
+fn paint_spans(ctx: &FrameCtx<'_>, st: &RowState, segs: &[Seg], col: usize, dst: &mut [u8]) {
+    let texture = ctx.texture;
+    let end = col + dst.len() / 3;
     let mut u = col;
     // Wrapping arithmetic: the same cell as stepping from column 0.
     let mut fx = st.fx0.wrapping_add(st.dfx.wrapping_mul(u as u64));
     let mut fy = st.fy0.wrapping_add(st.dfy.wrapping_mul(u as u64));
     let (dfx, dfy) = (st.dfx, st.dfy);
-    while u < end {
-        let seg_end = cuts.get(next_cut).map_or(end, |&c| c.min(end));
-        next_cut += 1;
-        let class = class_row[u] as usize & 3;
-        let shade = shade_fixed[u];
-        let lut_c: &[[u8; 3]; 1024] = lut[class << 10..(class + 1) << 10]
-            .try_into()
-            .expect("1024 colours");
+    for (seg_end, class, shade) in segments(segs, col, end) {
         while u < seg_end {
             let ix = (fx >> 32) as usize & 255;
             let iy = (fy >> 32) as usize & 255;
             let m = texture[iy << 8 | ix] as usize & 1023;
-            // Unshaded: one table lookup; shaded: the full product.
-            let c = if shade == 256 {
-                lut_c[m]
-            } else {
-                colour(&ctx.bases, class, m as u64, shade as u64)
-            };
+            let c = span_colour(ctx, class, shade, m);
             let n = in_cell(fx, dfx, seg_end - u).min(in_cell(fy, dfy, seg_end - u));
-            dst[u - col..u - col + n].fill(c);
+            fill_rgb(&mut dst[3 * (u - col)..3 * (u - col + n)], c);
             u += n;
             fx = fx.wrapping_add(dfx.wrapping_mul(n as u64));
             fy = fy.wrapping_add(dfy.wrapping_mul(n as u64));
@@ -1161,11 +1468,8 @@ mod tests {
         assert!((sd - 4.0).abs() < 0.3, "{sd}");
     }
 
-    /// The frame's bytes do not depend on the render thread count, with noise, shadows,
-    /// footprints, a turn of the track, a moving robot and frame sizes whose height does not
-    /// divide by the thread count.
-    #[test]
-    fn frames_are_identical_for_any_thread_count() {
+    /// A turn of the track, textured soil, an obstacle and a trunk, two overlapping shadows.
+    fn busy_world() -> World {
         let mut w = world();
         w.track = Track::from_points(
             &[[-1.0, 0.0], [1.0, 0.0], [2.0, 0.6], [20.0, 0.6]],
@@ -1188,6 +1492,15 @@ mod tests {
             radius_m: 0.1,
             brightness: 0.7,
         });
+        w
+    }
+
+    /// The frame's bytes do not depend on the render thread count, with noise, shadows,
+    /// footprints, a turn of the track, a moving robot and frame sizes whose height does not
+    /// divide by the thread count.
+    #[test]
+    fn frames_are_identical_for_any_thread_count() {
+        let w = busy_world();
         for (wd, ht) in [(160, 121), (97, 37), (64, 9)] {
             let frames = |threads: usize| {
                 let mut r = CameraRenderer::new(model(wd, ht), 3.0, 7);
@@ -1223,17 +1536,21 @@ mod tests {
         }
     }
 
-    /// A span from `in_cell` is exactly the pixels that stepping one by one keeps in the cell
-    /// (so painting spans gives the old per-pixel stepping's bytes).
-    #[test]
-    fn in_cell_spans_equal_stepping_pixel_by_pixel() {
-        let mut state = 0x1234_5678_9abc_def0u64;
-        let mut next = || {
+    /// A 64-bit linear congruential sequence from `seed` (test cases).
+    fn lcg(mut state: u64) -> impl FnMut() -> u64 {
+        move || {
             state = state
                 .wrapping_mul(6_364_136_223_846_793_005)
                 .wrapping_add(1_442_695_040_888_963_407);
             state
-        };
+        }
+    }
+
+    /// A span from `in_cell` is exactly the pixels that stepping one by one keeps in the cell
+    /// (so painting spans gives the old per-pixel stepping's bytes).
+    #[test]
+    fn in_cell_spans_equal_stepping_pixel_by_pixel() {
+        let mut next = lcg(0x1234_5678_9abc_def0u64);
         let mut cases = vec![
             (0, 0, 7),
             (0xFFFF_FFFF, 1, 9),
@@ -1259,6 +1576,202 @@ mod tests {
             let cell = |j: usize| f.wrapping_add(d.wrapping_mul(j as u64)) >> 32;
             assert!((0..n).all(|j| cell(j) == cell(0)), "{f:x} {d:x} {max}: {n}");
             assert!(n == max || cell(n) != cell(0), "{f:x} {d:x} {max}: {n}");
+        }
+    }
+
+    /// `fill_rgb` writes exactly the colour's bytes into every pixel of the slice, for every
+    /// length, and nothing outside it.
+    #[test]
+    fn fill_rgb_equals_filling_pixel_by_pixel() {
+        for n in 0..100 {
+            for c in [[1, 2, 3], [255, 0, 128], [7, 7, 7]] {
+                let mut buf = vec![9u8; 3 * n + 6];
+                fill_rgb(&mut buf[3..3 + 3 * n], c);
+                let mut want = vec![9u8; 3 * n + 6];
+                for px in want[3..3 + 3 * n].chunks_exact_mut(3) {
+                    px.copy_from_slice(&c);
+                }
+                assert_eq!(buf, want, "{n} pixels of {c:?}");
+            }
+        }
+    }
+
+    /// Walking a texture axis crossing by crossing gives, at every pixel, the cell that the
+    /// fixed-point coordinate `f0 + d·u` (wrapping) is in, for steps up to just under a cell per
+    /// pixel of both signs, zero, and starts anywhere in a cell.
+    #[test]
+    fn axis_walk_equals_stepping_pixel_by_pixel() {
+        let mut next = lcg(0x0bad_5eed_1234_5678u64);
+        let mut cases = vec![
+            (0, 0, 0),
+            (0xFFFF_FFFF, 1, 3),
+            (0x1_0000_0000, (-1i64) as u64, 3),
+            (5, CELL - 1, 0),
+            (5, (1 - CELL as i64) as u64, 1),
+            (u64::MAX, CELL / 3, 7),
+            (0, (-(CELL as i64 / 3)) as u64, 7),
+        ];
+        for _ in 0..3000 {
+            let mag = (next() >> 32) >> (next() % 32);
+            let d = if next() & 1 == 0 {
+                mag
+            } else {
+                mag.wrapping_neg()
+            };
+            cases.push((next(), d, (next() % 1000) as usize));
+        }
+        for (f0, d, u0) in cases {
+            let st = AxisStep::new(d);
+            assert!(st.steppable(), "{d:x}");
+            let cell = |u: usize| (f0.wrapping_add(d.wrapping_mul(u as u64)) >> 32) as usize & 255;
+            let mut w = AxisWalk::start(f0, d, &st, u0);
+            for u in u0..u0 + 700 {
+                if w.next == u {
+                    w.cross(&st);
+                }
+                assert!(w.next > u, "{f0:x} {d:x} from {u0}: at {u}");
+                assert_eq!(w.cell, cell(u), "{f0:x} {d:x} from {u0}: at {u}");
+            }
+        }
+    }
+
+    /// The per-pixel reference of [`CameraRenderer::render`]: every output pixel of every run
+    /// coloured on its own (its virtual row set up by [`row_setup`], its texture cell from the
+    /// fixed-point coordinate of its column, its colour by [`colour`]), then every byte's noise
+    /// added on its own.
+    fn render_reference(r: &mut CameraRenderer, world: &World, pose: Pose2, gain: f64) {
+        let (ctx, bands, frame) = r.prepare(world, pose, gain);
+        let fw = ctx.frame_w;
+        for band in bands.iter_mut() {
+            let base = band.row0 * fw;
+            for run in band.runs.clone() {
+                let geom = match run.row {
+                    NO_SOURCE => None,
+                    row => ctx.rows[row as usize],
+                };
+                for j in 0..run.len as usize {
+                    let px = 3 * (base + run.dst as usize + j);
+                    let c = match geom {
+                        None if run.row == NO_SOURCE => [0; 3],
+                        None => ctx.horizon,
+                        Some(geom) => {
+                            let st = row_setup(&ctx, geom, &mut band.scratch);
+                            let u = run.col as usize + j;
+                            let fx = st.fx0.wrapping_add(st.dfx.wrapping_mul(u as u64));
+                            let fy = st.fy0.wrapping_add(st.dfy.wrapping_mul(u as u64));
+                            let m = ctx.texture
+                                [((fy >> 32) as usize & 255) << 8 | (fx >> 32) as usize & 255];
+                            let (class, shade) = band.scratch.at(u);
+                            colour(&ctx.bases, class, m as u64, shade as u64)
+                        }
+                    };
+                    frame[px..px + 3].copy_from_slice(&c);
+                }
+            }
+        }
+        for (i, b) in frame.iter_mut().enumerate() {
+            let (block, in_block) = (i / NOISE_BLOCK_BYTES, i % NOISE_BLOCK_BYTES);
+            let at = noise_offset(&ctx, block) + in_block;
+            *b = match ctx.noise {
+                NoiseTable::None => *b,
+                NoiseTable::Signed(t) => b.saturating_add_signed(t[at]),
+                NoiseTable::Split(pos, neg) => b.saturating_add(pos[at]).saturating_sub(neg[at]),
+            };
+        }
+        r.frame_no += 1;
+    }
+
+    /// Frames equal the per-pixel reference byte for byte: turns of the track, footprints,
+    /// overlapping shadows, textured soil (cells from far below to far above a pixel, so both
+    /// the cell walk and the span solver paint), both noise tables and none, 1 to 3 threads,
+    /// several frame sizes, poses and gains.
+    #[test]
+    fn frames_equal_the_per_pixel_reference() {
+        let mut w = busy_world();
+        w.shadows.push(Shadow {
+            center: [2.0, 0.5],
+            radius_m: 0.8,
+            brightness: 0.8,
+        });
+        let mut checked = 0;
+        for (wd, ht, sigma, cell_m, threads) in [
+            (640, 480, 3.0, 0.03, 1),
+            (160, 121, 60.0, 0.002, 2),
+            (97, 37, 3.0, 0.5, 1),
+            (64, 48, 0.0, 0.05, 3),
+        ] {
+            w.ground.texture_cell_m = cell_m;
+            let mut fast = CameraRenderer::new(model(wd, ht), sigma, 7);
+            fast.set_threads(threads);
+            let mut slow = fast.clone();
+            for k in 0..4 {
+                let pose = Pose2 {
+                    x_m: 0.3 * k as f64,
+                    y_m: 0.05 * k as f64 - 0.1,
+                    heading_rad: 0.2 * k as f64 - 0.3,
+                };
+                let gain = 0.8 + 0.3 * k as f64;
+                fast.render(&w, pose, gain);
+                render_reference(&mut slow, &w, pose, gain);
+                assert!(
+                    fast.frame_bytes() == slow.frame_bytes(),
+                    "{wd}x{ht}, frame {k}"
+                );
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 16);
+    }
+
+    /// `rem_2_40` equals `rem_euclid(2^40)` (as a value, and as the `u64` it is cast to), on
+    /// random magnitudes from 1e-30 to 1e30 of both signs, values next to multiples of 2^40,
+    /// zeros, infinities and NaN.
+    #[test]
+    fn rem_2_40_equals_rem_euclid() {
+        let p = 1_099_511_627_776.0f64;
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            p,
+            -p,
+            2.0 * p,
+            -3.0 * p,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        xs.extend([
+            f64::NAN,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ]);
+        for k in [-5.0, -1.0, 1.0, 7.0, 1e6, -1e9] {
+            let m = k * p;
+            xs.extend([
+                m,
+                m.next_up(),
+                m.next_down(),
+                m + 0.5,
+                m - 0.5,
+                m + 1e-9,
+                m - 1e-9,
+            ]);
+        }
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..100_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let mant = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let exp = (state % 200) as i32 - 100;
+            let x = mant * 10f64.powi(exp / 3) * 2f64.powi(exp);
+            xs.extend([x, -x]);
+        }
+        for x in xs {
+            let (a, b) = (rem_2_40(x), x.rem_euclid(p));
+            assert!(a == b || (a.is_nan() && b.is_nan()), "{x:e}: {a} {b}");
+            assert_eq!(a as u64, b as u64, "{x:e}");
         }
     }
 
@@ -1297,12 +1810,24 @@ mod tests {
             .iter()
             .map(|&(v, n)| (((v ^ 0x80) as i8).saturating_add(n) as u8) ^ 0x80)
             .collect();
-        let mut a: Vec<u8> = pairs.iter().map(|p| p.0).collect();
-        let mut b = a.clone();
-        add_signed_noise(&mut a, &noise);
-        add_signed_noise_portable(&mut b, &noise);
+        let src: Vec<u8> = pairs.iter().map(|p| p.0).collect();
+        let (mut a, mut b) = (vec![0; src.len()], vec![0; src.len()]);
+        add_signed_noise(&mut a, &src, &noise);
+        add_signed_noise_portable(&mut b, &src, &noise);
         assert_eq!(a, want);
         assert_eq!(b, want);
+        // Every length up to a few blocks (the tail is an overlapping block, or bytes one by one
+        // below 32), at several offsets into the pairs.
+        for len in 0..100 {
+            for at in [0, 1, 31, 1000] {
+                let r = at..at + len;
+                let (mut a, mut b) = (vec![0; len], vec![0; len]);
+                add_signed_noise(&mut a, &src[r.clone()], &noise[r.clone()]);
+                add_signed_noise_portable(&mut b, &src[r.clone()], &noise[r.clone()]);
+                assert_eq!(a, want[r.clone()], "{len} at {at}");
+                assert_eq!(b, want[r], "{len} at {at}");
+            }
+        }
         let small = CameraRenderer::new(model(16, 12), 4.0, 1);
         assert!(matches!(small.noise, NoiseTable::Signed(_)));
         let large = CameraRenderer::new(model(16, 12), 60.0, 1);
