@@ -11,7 +11,10 @@
 //! render thread counts timed. `COSIM_BENCH_ONLY=frames` runs each built-in scenario to its end
 //! and prints the number of camera frames and an FNV-1a hash chained over every frame's bytes
 //! (to compare renderer builds for bit-identical frames; `COSIM_BENCH_FRAME_HASHES=<file>` also
-//! writes one hash per frame).
+//! writes one hash per frame). `COSIM_BENCH_ONLY=outcomes` runs every built-in run (each speed,
+//! with the camera and LiDAR-only) to its end and prints a hash chained over every step's
+//! controller outputs and full LiDAR outcome (their `Debug` text, which spells every float
+//! exactly): equal hashes before and after a change mean bit-identical behaviour.
 
 use agrinav_controller::lidar::Scan;
 use agrinav_cosim::plant::camera::{CameraRenderer, lens_map};
@@ -48,6 +51,10 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(200);
+    if std::env::var("COSIM_BENCH_ONLY").is_ok_and(|v| v == "outcomes") {
+        outcome_hashes();
+        return;
+    }
     if std::env::var("COSIM_BENCH_ONLY").is_ok_and(|v| v == "frames") {
         frame_hashes();
         return;
@@ -219,6 +226,46 @@ fn frame_hashes() {
     }
     if let Ok(path) = std::env::var("COSIM_BENCH_FRAME_HASHES") {
         std::fs::write(path, per_frame).expect("write frame hashes");
+    }
+}
+
+/// Every step of every built-in run, LiDAR-only and with the camera: the controller's outputs
+/// and a second LiDAR pipeline's full outcome on the same scan, hashed (FNV-1a of their `Debug`
+/// text, chained per run).
+fn outcome_hashes() {
+    use agrinav_controller::pipeline::lidar::{LidarPipeline, PlannerRequest};
+    for (name, _) in BUILTIN {
+        for camera in [false, true] {
+            let ov: Vec<String> = if camera {
+                vec![]
+            } else {
+                vec!["camera.enabled=false".into()]
+            };
+            let sc = Scenario::builtin(name, &ov).expect("scenario");
+            for &v in &sc.speeds_mps {
+                let cfg = controller_config(&sc, v).expect("config");
+                let mut lidar = LidarPipeline::new(&cfg);
+                let mut sim = Simulation::new(&sc, v, sc.seed).expect("sim");
+                let (mut steps, mut chain) = (0u64, 0xcbf2_9ce4_8422_2325u64);
+                let mut text = String::new();
+                let mut observe = |inputs: &agrinav_controller::step::Inputs<'_>, out: &_| {
+                    use std::fmt::Write;
+                    text.clear();
+                    let _ = write!(text, "{out:?}");
+                    if let Some(s) = &inputs.scan {
+                        let _ = write!(
+                            text,
+                            "{:?}",
+                            lidar.process(&s.scan, &PlannerRequest::default())
+                        );
+                    }
+                    chain = (chain ^ frame_sum(text.as_bytes())).wrapping_mul(0x0100_0000_01b3);
+                    steps += 1;
+                };
+                while sim.step_observed(&mut observe) {}
+                println!("{name} camera={camera} v={v}: {steps} steps, chained hash {chain:016x}");
+            }
+        }
     }
 }
 
