@@ -105,8 +105,8 @@ impl CounterRng {
     /// Standard normal N(0, 1) for `counter` by the Box–Muller transform on the two 32-bit
     /// halves of `bits(counter)` (|values| up to 6.7): `√(−2 ln u₁) · cos(2π u₂)`.
     ///
-    /// `ln` and `cos` are [`ln_unit`] and [`cos_turn`], not libm's: the noise is then the same
-    /// on every platform, and costs less than half as much. Both agree with libm to within
+    /// `ln` and `cos` are [`ln_unit`] and [`cos_turn`], not libm's: the draws then do not depend
+    /// on the platform's libm, and cost less than half as much. Both agree with libm to within
     /// a few 1e-16 (tests), far below the 1 mm the LiDAR model rounds ranges to.
     pub fn gaussian(&self, counter: u64) -> f64 {
         gaussian_of(self.key, counter)
