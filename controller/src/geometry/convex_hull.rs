@@ -39,13 +39,8 @@ pub fn graham_scan(points: &[Point2]) -> Vec<Point2> {
     out
 }
 
-/// [`graham_scan`] into caller-owned buffers (`scratch` holds the sorted points), for the hot
-/// path.
-pub fn graham_scan_into(
-    points: &[Point2],
-    scratch: &mut Vec<(i64, i64, Point2)>,
-    out: &mut Vec<Point2>,
-) {
+/// [`graham_scan`] into caller-owned buffers (`scratch` holds the sort keys), for the hot path.
+pub fn graham_scan_into(points: &[Point2], scratch: &mut Vec<(u64, u32)>, out: &mut Vec<Point2>) {
     out.clear();
     scratch.clear();
     let Some(pivot) = points
@@ -55,19 +50,33 @@ pub fn graham_scan_into(
     else {
         return;
     };
-    for p in points {
+    // Sort keys: the pseudo-angle's bits (it is ≥ +0 and never NaN off the pivot, so its bits
+    // order as it does, i.e. as `total_cmp` on it), with the point's index; 16-byte entries
+    // sorted on one integer, then each run of equal angles (rare) by the distance key, which
+    // gives the order of sorting on (angle, distance) directly.
+    for (k, p) in points.iter().enumerate() {
         if *p != pivot {
             let (dx, dy) = (p.x - pivot.x, p.y - pivot.y);
-            scratch.push((
-                total_order_key(pseudo_angle(dx, dy)),
-                total_order_key(dx * dx + dy * dy),
-                *p,
-            ));
+            scratch.push((total_order_key(pseudo_angle(dx, dy)) as u64, k as u32));
         }
     }
-    // The integer keys order every pair exactly as `total_cmp` on the angle, then on the
-    // distance, would: the same comparisons, so the same permutation, for less work.
-    scratch.sort_unstable_by_key(|a| (a.0, a.1));
+    scratch.sort_unstable_by_key(|e| e.0);
+    let distance_key = |e: &(u64, u32)| {
+        let p = &points[e.1 as usize];
+        let (dx, dy) = (p.x - pivot.x, p.y - pivot.y);
+        total_order_key(dx * dx + dy * dy)
+    };
+    let mut a = 0;
+    while a < scratch.len() {
+        let mut b = a + 1;
+        while b < scratch.len() && scratch[b].0 == scratch[a].0 {
+            b += 1;
+        }
+        if b - a > 1 {
+            scratch[a..b].sort_unstable_by_key(distance_key);
+        }
+        a = b;
+    }
     out.push(pivot);
     for k in 0..scratch.len() {
         // Same polar angle: keep only the farthest (the last of its run). Equal keys are equal
@@ -76,7 +85,7 @@ pub fn graham_scan_into(
         if k + 1 < scratch.len() && scratch[k + 1].0 == scratch[k].0 {
             continue;
         }
-        let p = scratch[k].2;
+        let p = points[scratch[k].1 as usize];
         let mut keep = true;
         while out.len() >= 2 {
             let (ntt, top) = (out[out.len() - 2], out[out.len() - 1]);
@@ -225,6 +234,67 @@ mod tests {
             if (ta - tb).abs() > 1e-12 {
                 prop_assert_eq!(pa < pb, ta < tb, "{:?} {:?}", a, b);
             }
+        }
+    }
+
+    /// The scan as it was with one sort on (angle key, distance key) tuples: the keyed sort
+    /// plus run fix-up must give the same hull, bit for bit.
+    fn graham_tuple_sort(points: &[Point2]) -> Vec<Point2> {
+        let Some(pivot) = points
+            .iter()
+            .copied()
+            .min_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)))
+        else {
+            return vec![];
+        };
+        let mut scratch: Vec<(i64, i64, Point2)> = points
+            .iter()
+            .filter(|p| **p != pivot)
+            .map(|p| {
+                let (dx, dy) = (p.x - pivot.x, p.y - pivot.y);
+                (
+                    total_order_key(pseudo_angle(dx, dy)),
+                    total_order_key(dx * dx + dy * dy),
+                    *p,
+                )
+            })
+            .collect();
+        scratch.sort_unstable_by_key(|a| (a.0, a.1));
+        let mut out = vec![pivot];
+        for k in 0..scratch.len() {
+            if k + 1 < scratch.len() && scratch[k + 1].0 == scratch[k].0 {
+                continue;
+            }
+            let p = scratch[k].2;
+            let mut keep = true;
+            while out.len() >= 2 {
+                let (ntt, top) = (out[out.len() - 2], out[out.len() - 1]);
+                let t = turn(&ntt, &top, &p);
+                if t > 0.0 {
+                    break;
+                }
+                if t == 0.0 && (p - ntt).norm_squared() <= (top - ntt).norm_squared() {
+                    keep = false;
+                    break;
+                }
+                out.pop();
+            }
+            if keep {
+                out.push(p);
+            }
+        }
+        while out.len() >= 3 && turn(&out[out.len() - 2], &out[out.len() - 1], &out[0]) <= 0.0 {
+            out.pop();
+        }
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+        #[test]
+        fn keyed_sort_equals_the_tuple_sort(pts in point_sets()) {
+            let bits = |v: &[Point2]| v.iter().map(|p| (p.x.to_bits(), p.y.to_bits())).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&graham_scan(&pts)), bits(&graham_tuple_sort(&pts)));
         }
     }
 

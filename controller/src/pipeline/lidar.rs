@@ -141,7 +141,7 @@ pub struct LidarPipeline {
     dpc: DensityPeaks,
     roi: Vec<Point2>,
     roi_beams: Vec<u32>,
-    hull_scratch: Vec<(i64, i64, Point2)>,
+    hull_scratch: Vec<(u64, u32)>,
     /// Members' points grouped by cluster: cluster `l` is `member_start[l]..member_start[l + 1]`.
     member_points: Vec<Point2>,
     member_start: Vec<usize>,
