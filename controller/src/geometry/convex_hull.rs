@@ -78,14 +78,19 @@ pub fn graham_scan_into(points: &[Point2], scratch: &mut Vec<(u64, u32)>, out: &
         a = b;
     }
     out.push(pivot);
-    for k in 0..scratch.len() {
-        // Same polar angle: keep only the farthest (the last of its run). Equal keys are equal
-        // bits, which for these keys is `==`: a key is never NaN (finite points, and |dx| + dy
-        // > 0 off the pivot) nor −0.
-        if k + 1 < scratch.len() && scratch[k + 1].0 == scratch[k].0 {
-            continue;
-        }
-        let p = points[scratch[k].1 as usize];
+    // Same polar angle: keep only the farthest (the last of its run). Equal keys are equal bits,
+    // which for these keys is `==`: a key is never NaN (finite points, and |dx| + dy > 0 off the
+    // pivot) nor −0.
+    let last_of_each_angle = (0..scratch.len())
+        .filter(|&k| k + 1 == scratch.len() || scratch[k + 1].0 != scratch[k].0)
+        .map(|k| points[scratch[k].1 as usize]);
+    scan_sorted(last_of_each_angle, out);
+}
+
+/// Graham's stack over the points sorted by angle about `out[0]` (the pivot, already pushed):
+/// pops while the top two and the next point make a non-left turn, then closes the polygon.
+fn scan_sorted(sorted: impl Iterator<Item = Point2>, out: &mut Vec<Point2>) {
+    for p in sorted {
         let mut keep = true;
         while out.len() >= 2 {
             let (ntt, top) = (out[out.len() - 2], out[out.len() - 1]);
@@ -237,8 +242,8 @@ mod tests {
         }
     }
 
-    /// The scan as it was with one sort on (angle key, distance key) tuples: the keyed sort
-    /// plus run fix-up must give the same hull, bit for bit.
+    /// The scan as it was with one sort on (angle key, distance key) tuples (the same stack
+    /// after it): the keyed sort plus run fix-up must give the same hull, bit for bit.
     fn graham_tuple_sort(points: &[Point2]) -> Vec<Point2> {
         let Some(pivot) = points
             .iter()
@@ -261,31 +266,10 @@ mod tests {
             .collect();
         scratch.sort_unstable_by_key(|a| (a.0, a.1));
         let mut out = vec![pivot];
-        for k in 0..scratch.len() {
-            if k + 1 < scratch.len() && scratch[k + 1].0 == scratch[k].0 {
-                continue;
-            }
-            let p = scratch[k].2;
-            let mut keep = true;
-            while out.len() >= 2 {
-                let (ntt, top) = (out[out.len() - 2], out[out.len() - 1]);
-                let t = turn(&ntt, &top, &p);
-                if t > 0.0 {
-                    break;
-                }
-                if t == 0.0 && (p - ntt).norm_squared() <= (top - ntt).norm_squared() {
-                    keep = false;
-                    break;
-                }
-                out.pop();
-            }
-            if keep {
-                out.push(p);
-            }
-        }
-        while out.len() >= 3 && turn(&out[out.len() - 2], &out[out.len() - 1], &out[0]) <= 0.0 {
-            out.pop();
-        }
+        let last_of_each_angle = (0..scratch.len())
+            .filter(|&k| k + 1 == scratch.len() || scratch[k + 1].0 != scratch[k].0)
+            .map(|k| scratch[k].2);
+        scan_sorted(last_of_each_angle, &mut out);
         out
     }
 
