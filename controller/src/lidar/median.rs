@@ -23,11 +23,8 @@ pub struct MedianFilter {
     /// Indices of the valid beams of the last scan, ascending (the same before and after the
     /// filter: a valid range is replaced only by a median of valid ranges).
     valid: Vec<u32>,
-    /// Beam index of each window candidate: the valid beams, plus (full turns) the ones near
-    /// each end shifted by ∓n.
-    ext_beam: Vec<i64>,
-    /// Unfiltered range of each entry of `ext_beam`.
-    ext_range: Vec<f32>,
+    /// Sort buffer of windows wider than five beams.
+    scratch: Vec<f32>,
 }
 
 impl MedianFilter {
@@ -51,11 +48,9 @@ impl MedianFilter {
     /// which can never hold for `x_i > x_max` since `x_i` is in its own window; we read it as
     /// "x_i is an extreme of its window", which is what the text describes.
     ///
-    /// Work is O(beams) for the validity test plus O(valid · s), so no-return beams cost nothing
-    /// further. Windows of up to five beams (s ≤ 2, the default is 2) are read straight from the
-    /// scan: a run of beams whose windows are all valid (a wall, a trunk) is one vectorised
-    /// stencil, the others gather their valid neighbours. Wider windows are contiguous runs of
-    /// the list of valid beams (two pointers), copied only when their centre is an extreme.
+    /// Work is O(beams) for the validity test plus O(valid · s): windows are read straight from
+    /// the scan around each valid beam; with the default s = 2, a run of beams whose windows are
+    /// all valid (a wall, a trunk) is one vectorised stencil.
     pub fn apply(&mut self, scan: &ScanView<'_>, half_window: usize, out: &mut Vec<f32>) {
         let ranges = scan.ranges_m;
         let n = ranges.len();
@@ -81,88 +76,41 @@ impl MedianFilter {
             }
             return;
         }
-        if s <= 2 {
-            // Short windows straight from the scan. A beam whose 2s + 1 neighbours are all valid
-            // (a return on a wall or a trunk: most of them) has the window
-            // `ranges[i − s ..= i + s]`; a run of such beams is one vectorised stencil (s = 2).
-            // The others gather their valid neighbours in window order (ascending beam, around
-            // the seam when the scan wraps), which is what the general path below sees.
-            let valid = &self.valid[..];
-            let dense =
-                |v: usize| v >= s && v + s < m && valid[v + s] - valid[v - s] == 2 * s as u32;
-            let mut v = 0;
-            while v < m {
-                let i = valid[v] as usize;
-                if s == 2 && dense(v) {
-                    let mut w = v + 1;
-                    while w < m && dense(w) {
-                        w += 1;
-                    }
-                    improved_median5_run(&ranges[i - 2..i + (w - v) + 2], &mut out[i..i + (w - v)]);
-                    v = w;
+        // Windows straight from the scan. A beam whose 2s + 1 neighbours are all valid (a
+        // return on a wall or a trunk: most of them) has the window `ranges[i − s ..= i + s]`;
+        // for the default s = 2 a run of such beams is one vectorised stencil. The others gather
+        // their valid neighbours in window order (ascending beam, around the seam when the scan
+        // wraps; since 2s + 1 < n there, no beam is in a window twice).
+        let valid = &self.valid[..];
+        let dense = |v: usize| v >= s && v + s < m && valid[v + s] - valid[v - s] == 2 * s as u32;
+        let mut v = 0;
+        while v < m {
+            let i = valid[v] as usize;
+            if s == 2 && dense(v) {
+                let mut w = v + 1;
+                while w < m && dense(w) {
+                    w += 1;
+                }
+                improved_median5_run(&ranges[i - 2..i + (w - v) + 2], &mut out[i..i + (w - v)]);
+                v = w;
+                continue;
+            }
+            self.window.clear();
+            for k in 0..=2 * s {
+                let j = i as i64 + k as i64 - s as i64;
+                let j = if wrap {
+                    j.rem_euclid(n as i64) as usize
+                } else if (0..n as i64).contains(&j) {
+                    j as usize
+                } else {
                     continue;
-                }
-                self.window.clear();
-                for k in 0..=2 * s {
-                    let j = i as i64 + k as i64 - s as i64;
-                    let j = if wrap {
-                        j.rem_euclid(n as i64) as usize
-                    } else if (0..n as i64).contains(&j) {
-                        j as usize
-                    } else {
-                        continue;
-                    };
-                    if valid_at(ranges[j]) {
-                        self.window.push(ranges[j]);
-                    }
-                }
-                out[i] = improved_median_of(ranges[i], &self.window, &mut self.ext_range);
-                v += 1;
-            }
-            return;
-        }
-        // The valid beams as (beam index, range) in one list, extended on both ends by the
-        // valid beams within `s` of the other end, shifted by ∓n, when the scan wraps (since
-        // 2s + 1 < n, no beam is in a window twice). Each window is then a contiguous run of the
-        // list, found by two pointers that only move forwards.
-        self.ext_beam.clear();
-        self.ext_range.clear();
-        let (n_i, s_i) = (n as i64, s as i64);
-        if wrap {
-            for &j in &self.valid {
-                if j as i64 >= n_i - s_i {
-                    self.ext_beam.push(j as i64 - n_i);
-                    self.ext_range.push(ranges[j as usize]);
+                };
+                if valid_at(ranges[j]) {
+                    self.window.push(ranges[j]);
                 }
             }
-        }
-        let pre = self.ext_beam.len();
-        for &j in &self.valid {
-            self.ext_beam.push(j as i64);
-            self.ext_range.push(ranges[j as usize]);
-        }
-        if wrap {
-            for &j in &self.valid {
-                if (j as i64) >= s_i {
-                    break;
-                }
-                self.ext_beam.push(j as i64 + n_i);
-                self.ext_range.push(ranges[j as usize]);
-            }
-        }
-        let len = self.ext_beam.len();
-        let (mut lo, mut hi) = (0usize, 0usize);
-        let ext_range = &self.ext_range[..];
-        for v in 0..m {
-            let i = self.valid[v] as i64;
-            while self.ext_beam[lo] < i - s_i {
-                lo += 1;
-            }
-            while hi < len && self.ext_beam[hi] <= i + s_i {
-                hi += 1;
-            }
-            let x = ext_range[pre + v];
-            out[i as usize] = improved_median_of(x, &ext_range[lo..hi], &mut self.window);
+            out[i] = improved_median_of(ranges[i], &self.window, &mut self.scratch);
+            v += 1;
         }
     }
 }
@@ -461,7 +409,7 @@ mod tests {
 
     proptest::proptest! {
         /// Sparse scans like a LiDAR's (runs of returns among many no-returns, also across the
-        /// wrap seam): the two-pointer windows equal the definition.
+        /// wrap seam): the windows equal the definition.
         #[test]
         fn sparse_scans_equal_the_definition(
             runs in proptest::collection::vec((0usize..400, 1usize..12, 0.5f32..3.0), 0..8),
