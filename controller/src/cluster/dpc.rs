@@ -34,7 +34,7 @@
 //!   those left are few in all (`SCAN_FACTOR`), they scan them directly.
 
 use super::ClusterConfig;
-use super::grid::{CellGrid, bounds, dist, dist_sq};
+use super::grid::{CellGrid, bounds, dist, dist_sq, index_of};
 use crate::math::{Point2, Real};
 
 /// The clustering of one point set (all vectors indexed by point index unless stated).
@@ -477,9 +477,7 @@ impl DensityPeaks {
             return self.pairs.iter().map(|p| p.0).fold(0.0, Real::max);
         }
         let scale = BUCKETS as Real / radius;
-        // Through i64 (one instruction on x86-64, where `as usize` takes several): the same
-        // bucket for every d ≥ 0, and a NaN lands in bucket 0 either way.
-        let bucket = |d: Real| ((d * scale) as i64).clamp(0, BUCKETS as i64 - 1) as usize;
+        let bucket = |d: Real| index_of(d, scale, BUCKETS - 1);
         let mut counts = [0usize; BUCKETS];
         for p in &self.pairs {
             counts[bucket(p.0)] += 1;

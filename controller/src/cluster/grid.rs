@@ -34,6 +34,14 @@ pub fn bounds(points: &[Point2]) -> (Real, Real, Real, Real) {
     )
 }
 
+/// `⌊offset · scale⌋` clamped into `0..=last` (NaN: 0), as `(offset · scale) as usize` then
+/// `.min(last)` gives it, but through `i64`, which x86-64 converts in one instruction (`as usize`
+/// takes several). Used for grid cells and for the d_c selection's buckets.
+#[inline]
+pub fn index_of(offset: Real, scale: Real, last: usize) -> usize {
+    ((offset * scale) as i64).clamp(0, last as i64) as usize
+}
+
 /// Most cells the head table holds (256 KiB of `u32`); larger grids get wider cells.
 pub const MAX_CELLS: usize = 1 << 16;
 
@@ -124,11 +132,8 @@ impl CellGrid {
     /// never negative for the points the grid was built on, so truncation is the floor.
     #[inline]
     fn cell_row_col(&self, p: &Point2) -> (usize, usize) {
-        // Through i64, which x86-64 converts in one instruction (`as usize` takes several): the
-        // same cell, since the offsets are ≥ 0 (NaN: 0 either way).
-        let cell = |offset: Real, last: usize| (offset as i64).clamp(0, last as i64) as usize;
-        let col = cell((p.x - self.min_x) * self.inv_cell, self.cols - 1);
-        let row = cell((p.y - self.min_y) * self.inv_cell, self.rows - 1);
+        let col = index_of(p.x - self.min_x, self.inv_cell, self.cols - 1);
+        let row = index_of(p.y - self.min_y, self.inv_cell, self.rows - 1);
         (row, col)
     }
 

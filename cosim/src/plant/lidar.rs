@@ -277,7 +277,7 @@ impl Lidar {
         let origin = [sensor.x_m, sensor.y_m];
         let max_m = self.params.range_max_m;
         let (hs, hc) = sensor.heading_rad.sin_cos();
-        // Only the last turn's hits hold anything else than +∞ and 0.
+        // Only the last turn's hits hold anything other than +∞ and 0.
         for &i in &self.hits {
             self.truth_m[i as usize] = f64::INFINITY;
             self.raw_m[i as usize] = 0.0;
